@@ -161,6 +161,13 @@ def _warm_request() -> coal.DistanceRequest:
     return request
 
 
+# Witness points feed the refinement's distance gradients: GJK and EPA to 1e-10 m instead of the
+# default 1e-6 m (curved shapes such as cylinders otherwise give gradients noisy to ~1e-4).
+_PRECISE = coal.DistanceRequest()
+_PRECISE.gjk_tolerance = 1e-10
+_PRECISE.epa_tolerance = 1e-10
+
+
 def _transform(pose: np.ndarray) -> coal.Transform3s:
     tf = coal.Transform3s()
     tf.setRotation(np.ascontiguousarray(pose[:3, :3]))
@@ -184,6 +191,27 @@ class Distances:
     point_link: np.ndarray
     point_obstacle: np.ndarray
     normal: np.ndarray
+
+
+@dataclass(frozen=True)
+class PairDistance:
+    """One pair's signed distance (m), witness points (world frame) and unit normal from the
+    link toward the obstacle."""
+
+    distance: float
+    point_link: np.ndarray
+    point_obstacle: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass(frozen=True)
+class Profiles:
+    """Link-obstacle distances at samples along one trajectory: the span and local coordinate
+    ``x`` of each sample ``(k,)``, and ``distance`` ``(k, n_links, n_parts)`` m."""
+
+    span: np.ndarray
+    x: np.ndarray
+    distance: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -418,10 +446,60 @@ class CollisionChecker:
         self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Witness points on the link and the obstacle, and the normal, of one pair (GJK)."""
+        return self._gjk(frames, i, b, o)[1:]
+
+    def _gjk(
+        self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         res = coal.DistanceResult()
         pose = coal.Transform3s(frames[0][i, b], frames[1][i, b])
-        self._pairs[b][o](pose, self._obs_tf[o], coal.DistanceRequest(), res)
-        return res.getNearestPoint1(), res.getNearestPoint2(), res.normal
+        d = self._pairs[b][o](pose, self._obs_tf[o], _PRECISE, res)
+        return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
+
+    def pair(self, q: object, link: int, part: int) -> PairDistance:
+        """Signed distance between link box ``link`` and obstacle part ``part`` at ``q (dof,)``,
+        with the witness points and the unit normal from the link toward the obstacle."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.dof,):
+            raise InvalidInput(f"q must have shape ({self.robot.dof},) but has shape {q.shape}")
+        if not (0 <= link < len(self.links) and 0 <= part < len(self.parts)):
+            raise InvalidInput(
+                f"pair ({link}, {part}) out of range: {len(self.links)} links and "
+                f"{len(self.parts)} obstacle parts"
+            )
+        return PairDistance(*self._gjk(self._link_frames(q[None]), 0, link, part))
+
+    def pair_profiles(self, coeffs: np.ndarray, spacing: float, cap: float) -> Profiles:
+        """Every link-obstacle pair's distance at samples of one trajectory's whole motion.
+
+        ``coeffs`` ``(S, 6, dof)`` are the trajectory's span coefficients; consecutive samples
+        are at most ``spacing`` metres of arm motion apart (the bound of :meth:`clearance`).
+        Distances are exact (GJK) where they can be below ``cap`` (m); elsewhere a lower bound
+        above ``cap`` stands.
+        """
+        if not (np.isfinite(spacing) and spacing > 0):
+            raise InvalidInput(f"spacing must be a positive distance in metres, got {spacing}")
+        coeffs = coeffs[None]
+        n_spans = coeffs.shape[1]
+        count = np.maximum(np.ceil(self._travel(coeffs)[0] / spacing).astype(int), 1)
+        span = np.repeat(np.arange(n_spans), count)
+        x = np.concatenate([np.arange(c) / c for c in count])
+        span, x = np.append(span, n_spans - 1), np.append(x, 1.0)
+        frames = self._link_frames(self._positions(coeffs, np.zeros(span.size, int), span, x))
+        n_pairs = len(self.links) * len(self.parts)
+        lower, upper = (b[:, :n_pairs] for b in self._bounds(frames))
+        value = lower.copy()
+        res = coal.DistanceResult()
+        rot, centre = frames
+        n_obs = len(self.parts)
+        for i, p in zip(*(a.tolist() for a in np.nonzero((lower <= cap) & (upper > lower)))):
+            res.clear()
+            b, o = divmod(p, n_obs)
+            request = self._requests[b][o]
+            pose = coal.Transform3s(rot[i, b], centre[i, b])
+            value[i, p] = self._pairs[b][o](pose, self._obs_tf[o], request, res)
+            request.updateGuess(res)
+        return Profiles(span, x, value.reshape(span.size, len(self.links), n_obs))
 
     # ------------------------------------------------------------------ over the motion
 

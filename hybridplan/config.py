@@ -16,6 +16,8 @@ from .errors import InvalidInput
 
 VirtualPoints = Literal["free", "midpoint"]
 RefineMode = Literal["none", "selected", "all"]
+RefineMembers = Literal["selected", "all"]
+EpsilonForm = Literal["time", "jerk"]
 
 
 @dataclass(frozen=True)
@@ -186,6 +188,54 @@ class SwarmConfig:
         return 1.0 / (1.0 + math.exp(x))
 
 
+@dataclass(frozen=True)
+class RefineConfig:
+    """The Ipopt refinement of archive members (:mod:`hybridplan.refine`).
+
+    Parameters
+    ----------
+    members : {"all", "selected"}
+        Refine every member of the swarm's front, or only the one the fuzzy selection picks.
+    budget : {"time", "jerk"}
+        The epsilon-constraint form: ``"time"`` minimises the jerk objective S2 within the
+        member's duration (``S1 <= T_m``); ``"jerk"`` minimises the duration within the member's
+        jerk (``S2 <= J_m``).
+    anchors : bool
+        With ``members="all"``, also solve for the fastest trajectory (from the fastest member)
+        and for the smoothest one (from the slowest) and add both to the front: the two ends no
+        epsilon-constraint of an existing member can reach.
+    max_rounds : int
+        Exchange rounds per solve: the limits are imposed at the critical points of the current
+        iterate, which are found again after each Ipopt solve until the exact check passes.
+    max_iterations : int
+        Ipopt iterations per round.
+    tolerance : float
+        Ipopt's convergence tolerance ``tol``.
+    """
+
+    members: RefineMembers = "all"
+    budget: EpsilonForm = "time"
+    anchors: bool = True
+    max_rounds: int = 10
+    max_iterations: int = 300
+    tolerance: float = 1e-10
+
+    def __post_init__(self) -> None:
+        if self.members not in ("all", "selected"):
+            raise InvalidInput(f"refine members must be 'all' or 'selected', got {self.members!r}")
+        if self.budget not in ("time", "jerk"):
+            raise InvalidInput(f"refine budget must be 'time' or 'jerk', got {self.budget!r}")
+        if not isinstance(self.anchors, bool):
+            raise InvalidInput(f"refine anchors must be True or False, got {self.anchors!r}")
+        for name in ("max_rounds", "max_iterations"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
+                raise InvalidInput(f"refine {name} must be a positive integer, got {value!r}")
+        ok = isinstance(self.tolerance, (int, float)) and 0 < self.tolerance < 1
+        if not ok:
+            raise InvalidInput(f"refine tolerance must be in (0, 1), got {self.tolerance!r}")
+
+
 def check_interval_bounds(value: object) -> tuple[float, float]:
     """``(low, high)`` in seconds with ``0 < low < high``, or :class:`InvalidInput`."""
     try:
@@ -219,9 +269,9 @@ class PlannerConfig:
         ``"free"``: the intervals to and from the two virtual points are decision variables
         (``n + 1`` of them for ``n`` via-points); ``"midpoint"``: the virtual points sit in the
         middle of the first and last real interval (``n - 1`` variables).
-    refine : {"none", "selected", "all"}
-        Ipopt refinement of archive members (the hybrid stage). Only ``"none"`` is implemented in
-        this version; the others raise :class:`hybridplan.errors.NotSupportedYet` from ``plan``.
+    refine : {"none", "selected", "all"} or RefineConfig
+        Ipopt refinement of archive members (the hybrid stage): off, the selected member only, or
+        every member; a :class:`RefineConfig` sets the solver options too.
     margin : float
         Required certified clearance between the arm and every obstacle (m), default 0.
     collision_resolution : float
@@ -236,7 +286,7 @@ class PlannerConfig:
     seed: int = 0
     interval_bounds: tuple[float, float] = (0.05, 5.0)
     virtual_points: VirtualPoints = "free"
-    refine: RefineMode = "none"
+    refine: RefineMode | RefineConfig = "none"
     margin: float = 0.0
     collision_resolution: float = 0.02
     self_collision: bool = False
@@ -256,5 +306,19 @@ class PlannerConfig:
             raise InvalidInput(
                 f"virtual_points must be 'free' or 'midpoint', got {self.virtual_points!r}"
             )
-        if self.refine not in ("none", "selected", "all"):
-            raise InvalidInput(f"refine must be 'none', 'selected' or 'all', got {self.refine!r}")
+        if not isinstance(self.refine, RefineConfig) and self.refine not in (
+            "none",
+            "selected",
+            "all",
+        ):
+            raise InvalidInput(
+                "refine must be 'none', 'selected', 'all' or a RefineConfig, got "
+                f"{self.refine!r}"
+            )
+
+    @property
+    def refinement(self) -> RefineConfig | None:
+        """:attr:`refine` as a :class:`RefineConfig`, ``None`` when it is ``"none"``."""
+        if isinstance(self.refine, RefineConfig):
+            return self.refine
+        return None if self.refine == "none" else RefineConfig(members=self.refine)

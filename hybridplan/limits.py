@@ -327,3 +327,35 @@ def limit_check(
     time_scale = np.max([r.max(axis=(1, 2)) for r in ratios], axis=0)
     time_scale[excess[:, 0].max(axis=1) > 0] = np.inf
     return LimitCheck(excess, time_scale)
+
+
+def critical_points(coeffs: np.ndarray) -> list[np.ndarray]:
+    """Where each derivative can take its extreme values on every span, in local ``x``.
+
+    Parameters
+    ----------
+    coeffs : (m, S, 6, dof)
+        Local Taylor coefficients per span (:func:`hybridplan.spline.build_batch`).
+
+    Returns
+    -------
+    list of 4 arrays
+        Entry ``r`` (position, velocity, acceleration, jerk) has shape ``(m, S, dof, 6 - r)``:
+        the span ends ``0`` and ``1``, then the ``4 - r`` candidate roots of derivative ``r + 1``
+        from the same cascade as :func:`extrema` (a missing root is the left end of its piece,
+        so some points repeat). The maximum modulus of derivative ``r`` on the span is its
+        largest modulus at these points.
+    """
+    local = np.ascontiguousarray(np.moveaxis(coeffs, 2, -1))  # (m, S, dof, 6)
+    shape = local.shape[:-1]
+    flat = local.reshape(-1, local.shape[-1])
+    snap_root = _linear_root(derivative_coeffs(flat, 4))
+    jerk_roots = _quadratic_roots(derivative_coeffs(flat, 3))
+    acc_roots = _roots_on_pieces(derivative_coeffs(flat, 2), jerk_roots)
+    vel_roots = _roots_on_pieces(derivative_coeffs(flat, 1), acc_roots)
+    ends = np.zeros((flat.shape[0], 2))
+    ends[:, 1] = 1.0
+    return [
+        np.concatenate([ends, roots], axis=-1).reshape(shape + (2 + roots.shape[-1],))
+        for roots in (vel_roots, acc_roots, jerk_roots, snap_root)
+    ]

@@ -238,6 +238,28 @@ class Robot:
         pin.framesForwardKinematics(self._model, self._data, q)
         return np.stack([self._data.oMf[f].homogeneous for f in self._frame_ids])
 
+    def point_jacobian(self, q: object, joint: int, point: object) -> np.ndarray:
+        """Jacobian ``(3, dof)`` of a point fixed to joint ``joint``'s frame (0-based), at ``q``.
+
+        ``point`` ``(3,)`` is the point's world position (m) at ``q``; the result maps joint
+        velocities to its world-frame velocity. Pinocchio's joint Jacobian in the
+        ``LOCAL_WORLD_ALIGNED`` frame gives the velocity ``v`` of the joint origin ``o`` and the
+        angular velocity ``w``; the point moves with ``v + w x (point - o)``.
+        """
+        q = self._as_configurations("q", q, batch=False)
+        if not 0 <= joint < self.dof:
+            raise InvalidInput(f"joint must be in 0..{self.dof - 1}, got {joint}")
+        p = as_float_array("point", point, (3,))
+        jid = joint + 1
+        pin.computeJointJacobians(self._model, self._data, q)
+        J = pin.getJointJacobian(
+            self._model, self._data, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        r = p - self._data.oMi[jid].translation
+        # w x r = -r x w = -[r]_x w
+        skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+        return J[:3] - skew @ J[3:]
+
     def __repr__(self) -> str:
         return f"Robot(name={self._name!r}, dof={self.dof})"
 

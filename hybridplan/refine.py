@@ -1,0 +1,463 @@
+"""Ipopt refinement of archive members (the hybrid stage) and a reference front.
+
+A member with objectives ``(T_m, J_m)`` is polished by an epsilon-constraint solve over the
+intervals ``h``: ``min S2 s.t. S1 <= T_m`` (budget ``"time"``) or ``min S1 s.t. S2 <= J_m``
+(budget ``"jerk"``), within the interval bounds, the kinematic limits and the obstacle margin.
+CasADi differentiates the symbolic spline (:mod:`hybridplan.symbolic`) exactly; the distances come
+from coal through :class:`hybridplan.distance.DistanceCallback` with their own exact Jacobian.
+
+Exact limits in a smooth NLP (an exchange loop). The largest value of a derivative over a span
+is not a smooth function of ``h``, but its value at a fixed local coordinate ``x`` is, and at a
+critical point its derivative in ``x`` is zero, so fixing ``x`` there is exact to first order.
+Each round imposes the limits at the critical points (span ends and stationary points,
+:func:`hybridplan.limits.critical_points`) of the current iterate whose value reaches half its
+band, solves, finds the critical points of the solution, and repeats until the exact check of
+:meth:`TrajectoryProblem.evaluate` passes. The NLP's limits sit a relative ``1e-8`` inside the
+true ones so that Ipopt's tolerance cannot leave the solution outside them.
+
+Obstacles the same way: each round constrains the distance of the closest pair at the local
+minima (in time) of the clearance along the current iterate, sampled at a quarter of the
+collision resolution, to at least ``margin + resolution``. The certificate of the returned member
+(bisection down to ``resolution``, so within about half of it of the true clearance) then clears
+the margin; where it does not, the next round raises the target by the shortfall.
+
+A result is accepted only if the exact evaluation finds it feasible (or less violating than its
+original) and weakly dominating the member it came from; otherwise the member is kept and the
+outcome says why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .config import EpsilonForm, RefineConfig
+from .distance import DistanceCallback
+from .errors import InvalidInput
+from .limits import critical_points, derivative_coeffs
+from .problem import TrajectoryProblem
+from .spline import N_COEFFS, build_batch
+from .symbolic import spline_function
+
+Minimise = Literal["time", "jerk"]
+
+# The NLP's kinematic limits sit this fraction inside the true ones: more than Ipopt's tolerance,
+# far less than any accuracy a user could notice.
+_BACKOFF = 1e-8
+# A critical point joins the working set when its value reaches this fraction of its band.
+_ACTIVATION = 0.5
+# Distance working set: samples every quarter resolution of arm motion, local minima below
+# the target plus this band (m) are constrained.
+_SAMPLES_PER_RESOLUTION = 4
+_DISTANCE_BAND = 0.05
+# A safety net per Ipopt solve (s); a healthy one takes milliseconds.
+_MAX_WALL_TIME = 20.0
+# The first distance target sits this many collision resolutions above the margin; a round
+# whose certificate falls short raises it by the shortfall.
+_CLEARANCE_BACKOFF = 0.1
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """The outcome of refining one member.
+
+    ``intervals`` ``(n_h,)`` s is the returned member: the refined one when ``accepted``, else
+    the original. ``before``/``after`` ``(2,)`` are its objectives (s, rad/s^3) before and after,
+    ``violation_before``/``violation_after`` the exact constraint violations. ``budget`` is the
+    epsilon form used (``"time"``, ``"jerk"``, or ``"none"`` for an anchor, which optimises one
+    objective alone). ``status`` is Ipopt's return status of the last round, ``iterations`` the
+    Ipopt iterations over all ``rounds``, ``message`` what happened, ``seconds`` the wall time.
+    """
+
+    intervals: np.ndarray
+    before: np.ndarray
+    after: np.ndarray
+    violation_before: float
+    violation_after: float
+    accepted: bool
+    budget: str
+    status: str
+    iterations: int
+    rounds: int
+    message: str
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One exchange-loop solve: the candidate ``intervals`` and how it went."""
+
+    intervals: np.ndarray
+    feasible: bool
+    status: str
+    iterations: int
+    rounds: int
+    message: str
+
+
+@dataclass(frozen=True)
+class _LimitSet:
+    """Critical points imposed in a round, ``(K,)`` each: span, joint, derivative order and local
+    coordinate."""
+
+    span: np.ndarray
+    joint: np.ndarray
+    order: np.ndarray
+    x: np.ndarray
+    h: np.ndarray  # the iterate they were found at
+
+
+@dataclass(frozen=True)
+class _DistanceSet:
+    """Clearance minima imposed in a round, ``(K,)`` each, and the target distance (m)."""
+
+    span: np.ndarray
+    x: np.ndarray
+    pairs: list[tuple[int, int]]
+    target: float
+
+
+class Refiner:
+    """Ipopt solves on one :class:`TrajectoryProblem`; reuses the symbolic spline between calls.
+
+    Parameters
+    ----------
+    problem : TrajectoryProblem
+    config : RefineConfig, optional
+    """
+
+    def __init__(self, problem: TrajectoryProblem, config: RefineConfig | None = None) -> None:
+        if not isinstance(problem, TrajectoryProblem):
+            raise InvalidInput(f"problem must be a TrajectoryProblem, got {type(problem).__name__}")
+        self.problem = problem
+        self.config = RefineConfig() if config is None else config
+        if not isinstance(self.config, RefineConfig):
+            raise InvalidInput(f"config must be a RefineConfig, got {type(config).__name__}")
+        n, dof = problem.via.shape
+        self._h = ca.MX.sym("h", problem.n_var)
+        boundary = problem._boundary.reshape(6, dof)
+        out = spline_function(n, dof, problem.virtual_points)(
+            self._h, ca.DM(problem.via), ca.DM(boundary)
+        )
+        self._coeffs, self._spans, self._duration, _, self._jerk = out
+        self._n_spans = n + 1
+        self._mid = 0.5 * (problem.band_upper + problem.band_lower)  # (4, dof)
+
+    # ------------------------------------------------------------------ public
+
+    def refine(self, h: object, budget: EpsilonForm | None = None) -> Refinement:
+        """Refine one member ``h`` ``(n_h,)`` with the epsilon form ``budget`` (default: the
+        configuration's). Never returns a worse member."""
+        start = time.perf_counter()
+        budget = self.config.budget if budget is None else budget
+        if budget not in ("time", "jerk"):
+            raise InvalidInput(f"budget must be 'time' or 'jerk', got {budget!r}")
+        h0 = self._member(h)
+        first = self.problem.evaluate(h0[None])
+        F0, cv0 = first.objectives[0], float(first.violation[0])
+        minimise: Minimise = "jerk" if budget == "time" else "time"
+        # Only a feasible member has objectives worth keeping within: an infeasible one is
+        # dominated by any feasible result (Definition 2).
+        limit = (F0[0] if budget == "time" else F0[1]) if cv0 == 0 else math.inf
+        sol = self.solve(h0, minimise, limit)
+        final = self.problem.evaluate(sol.intervals[None])
+        F1, cv1 = final.objectives[0], float(final.violation[0])
+        if cv0 == 0:
+            better = cv1 == 0 and bool(np.all(F1 <= F0))
+            why = (
+                "the result is infeasible"
+                if cv1 > 0
+                else f"the result does not weakly dominate the member ({F1} vs {F0})"
+            )
+        else:
+            better = cv1 < cv0
+            why = f"the result violates the constraints no less (cv {cv1:.3g} vs {cv0:.3g})"
+        message = sol.message if better else f"kept the member: {why}; {sol.message}"
+        return Refinement(
+            intervals=sol.intervals if better else h0,
+            before=F0,
+            after=F1 if better else F0,
+            violation_before=cv0,
+            violation_after=cv1 if better else cv0,
+            accepted=better,
+            budget=budget,
+            status=sol.status,
+            iterations=sol.iterations,
+            rounds=sol.rounds,
+            message=message,
+            seconds=time.perf_counter() - start,
+        )
+
+    def solve(self, h0: object, minimise: Minimise, budget: float = math.inf) -> Solution:
+        """Minimise ``"time"`` (S1) or ``"jerk"`` (S2) from ``h0``, the other objective at most
+        ``budget`` (``inf``: no bound), with the exact limits enforced by the exchange loop."""
+        if minimise not in ("time", "jerk"):
+            raise InvalidInput(f"minimise must be 'time' or 'jerk', got {minimise!r}")
+        problem = self.problem
+        start = self._member(h0)
+        first = problem.evaluate(start[None])
+        # From a feasible start every round restarts there, so that the points gathered at the
+        # candidates only add constraints the start already meets (the classical exchange).
+        anchored = bool(first.violation[0] == 0)
+        resolution = problem.collision.resolution if problem.collision else 0.0
+        target, ceiling = problem.margin + _CLEARANCE_BACKOFF * resolution, math.inf
+        if problem.collision is not None and anchored:
+            # The start is certified at its clearance: asking for no more keeps it feasible.
+            ceiling = float(first.clearance[0])
+            target = min(target, 0.5 * (problem.margin + ceiling))
+        status, iterations = "", 0
+        candidate, distances = start, None
+        for round_ in range(1, self.config.max_rounds + 1):
+            limits = self._limit_set(candidate)
+            distances = self._distance_set(candidate, target, distances)
+            solver, lbg, ubg = self._nlp(limits, distances, minimise, budget)
+            x0 = start if anchored else candidate
+            sol = solver(x0=x0, lbx=problem.lower, ubx=problem.upper, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
+            raw = np.asarray(sol["x"], dtype=float).ravel()
+            candidate = self._within_budget(raw, minimise, budget)
+            found = problem.evaluate(candidate[None])
+            if found.violation[0] == 0:
+                return Solution(candidate, True, status, iterations, round_, f"Ipopt: {status}")
+            if not stats["success"] and status != "Solved_To_Acceptable_Level":
+                return Solution(
+                    candidate,
+                    False,
+                    status,
+                    iterations,
+                    round_,
+                    f"Ipopt failed ({status}) in round {round_}",
+                )
+            if found.collision[0] > 0 and found.clearance[0] > target - resolution:
+                # Clear at the constrained points, but the certificate fell short of the
+                # margin: aim higher by the shortfall (no higher than the start's clearance).
+                shortfall = problem.margin - found.clearance[0]
+                target = min(target + shortfall + _CLEARANCE_BACKOFF * resolution, ceiling)
+        return Solution(
+            candidate,
+            False,
+            status,
+            iterations,
+            self.config.max_rounds,
+            f"the exact check still fails after {self.config.max_rounds} rounds "
+            f"(cv = {found.violation[0]:.3g})",
+        )
+
+    # ------------------------------------------------------------------ the NLP of one round
+
+    def _member(self, h: object) -> np.ndarray:
+        arr = self.problem._check(np.atleast_2d(np.asarray(h, dtype=float)))
+        if arr.shape[0] != 1:
+            raise InvalidInput(f"h must be one decision vector ({self.problem.n_var},)")
+        return np.clip(arr[0], self.problem.lower, self.problem.upper)
+
+    def _within_budget(self, h: np.ndarray, minimise: Minimise, budget: float) -> np.ndarray:
+        """Clip to the interval bounds and remove a budget overshoot of rounding size by uniform
+        time scaling (``S1 -> c S1``, ``S2 -> c**-3 S2``), which the limit back-off absorbs."""
+        problem = self.problem
+        h = np.clip(h, problem.lower, problem.upper)
+        if not math.isfinite(budget):
+            return h
+        F = problem.evaluate(h[None]).objectives[0]
+        if minimise == "jerk" and F[0] > budget:
+            scaled = h * (budget / F[0]) * (1.0 - 1e-15)
+        elif minimise == "time" and F[1] > budget:
+            scaled = h * (F[1] / budget) ** (1.0 / 3.0) * (1.0 + 1e-15)
+        else:
+            return h
+        inside = np.all((scaled >= problem.lower) & (scaled <= problem.upper))
+        return scaled if inside else h
+
+    def _limit_set(self, h: np.ndarray) -> _LimitSet:
+        """The critical points of ``h`` whose value reaches :data:`_ACTIVATION` of the band."""
+        problem = self.problem
+        built = build_batch(h[None], problem.via, problem._boundary, problem.virtual_points)
+        local = np.moveaxis(built.coeffs[0], 1, -1)  # (S, dof, 6)
+        spans = built.intervals[0]
+        found: list[tuple[np.ndarray, ...]] = []
+        for order, x in enumerate(p[0] for p in critical_points(built.coeffs)):  # (S, dof, K)
+            poly = derivative_coeffs(local, order) / spans[:, None, None] ** order
+            value = np.zeros(x.shape)
+            for k in range(poly.shape[-1] - 1, -1, -1):
+                value = value * x + poly[..., k : k + 1]
+            level = np.abs(value - self._mid[order][None, :, None])
+            level /= problem.band_scale[order][None, :, None]
+            # A missing root stands in as its piece's left end: keep only the span ends and
+            # true stationary points, each once.
+            slope_poly = derivative_coeffs(local, order + 1)
+            slope = np.zeros(x.shape)
+            for k in range(slope_poly.shape[-1] - 1, -1, -1):
+                slope = slope * x + slope_poly[..., k : k + 1]
+            scale = np.abs(slope_poly).sum(axis=-1, keepdims=True)
+            stationary = (np.abs(slope) <= 1e-8 * scale) | (x == 0.0) | (x == 1.0)
+            same = np.abs(x[..., :, None] - x[..., None, :]) <= 1e-12
+            repeat = np.any(np.tril(same, -1), axis=-1)
+            s, j, k = np.nonzero((level >= _ACTIVATION) & stationary & ~repeat)
+            xs = x[s, j, k]
+            # Right ends are the next span's left ends, or the end of the motion (fixed); the
+            # start of the motion and the position at the real via-points are fixed too.
+            drop = (xs == 1.0) | ((xs == 0.0) & (s == 0))
+            if order == 0:
+                drop |= (xs == 0.0) & (s >= 2) & (s <= self._n_spans - 2)
+            ok = ~drop
+            found.append((s[ok], j[ok], np.full(int(ok.sum()), order), xs[ok]))
+        span, joint, order_, x = (np.concatenate(parts) for parts in zip(*found))
+        return _LimitSet(span, joint, order_, x, h)
+
+    def _distance_set(
+        self, h: np.ndarray, target: float, previous: _DistanceSet | None
+    ) -> _DistanceSet | None:
+        """Local minima (in time) of every pair's distance along ``h`` below ``target + band``,
+        with the points of earlier rounds (a step can bring the arm close elsewhere)."""
+        problem = self.problem
+        checker = problem.collision
+        if checker is None:
+            return None
+        built = build_batch(h[None], problem.via, problem._boundary, problem.virtual_points)
+        spacing = checker.resolution / _SAMPLES_PER_RESOLUTION
+        profiles = checker.pair_profiles(built.coeffs[0], spacing, target + _DISTANCE_BAND)
+        d = profiles.distance  # (k, L, O)
+        edge = np.full((1,) + d.shape[1:], np.inf)
+        before, after = np.concatenate([edge, d[:-1]]), np.concatenate([d[1:], edge])
+        low = (d <= before) & (d <= after) & (d < target + _DISTANCE_BAND)
+        sample, link, part = np.nonzero(low)
+        points = {
+            (int(profiles.span[i]), float(profiles.x[i]), int(b), int(o))
+            for i, b, o in zip(sample.tolist(), link.tolist(), part.tolist())
+        }
+        if previous is not None:
+            points |= {
+                (int(s), float(x), b, o)
+                for s, x, (b, o) in zip(previous.span, previous.x, previous.pairs)
+            }
+        ordered = sorted(points)
+        return _DistanceSet(
+            np.array([p[0] for p in ordered], int),
+            np.array([p[1] for p in ordered]),
+            [(p[2], p[3]) for p in ordered],
+            target,
+        )
+
+    def _rows(self, span: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``W (K, 6 S)`` with ``W @ coeffs`` the positions at ``(span, x)``."""
+        W = np.zeros((span.size, N_COEFFS * self._n_spans))
+        for power in range(N_COEFFS):
+            W[np.arange(span.size), power * self._n_spans + span] = x**power
+        return W
+
+    def _limit_values(self, limits: _LimitSet) -> ca.MX:
+        """The working set's derivative values, normalised to ``[-1, 1]`` over their bands.
+
+        At an interior critical point ``x0`` of ``p`` (derivative ``r`` on its span), the value is
+        taken at ``x1(h) = x0 - p'(x0) / p''(x0)``, one symbolic Newton step toward the critical
+        point of ``p`` for the intervals ``h`` Ipopt tries: equal to ``x0`` at the current
+        iterate, it follows the peak as ``h`` moves (exactly for the jerk, a quadratic), which
+        makes the constraint the peak itself to second order instead of the value at a fixed
+        point; the exchange rounds then converge quadratically. Span ends stay fixed.
+        """
+        problem = self.problem
+        K, S = limits.span.size, self._n_spans
+        order = limits.order
+        # The slots' span coefficients b_0..b_5 as one (K, 6) block: entry power * S + span +
+        # 6 S * joint of the column-major coefficient matrix.
+        power = np.arange(N_COEFFS)
+        index = power[None, :] * S + (limits.span + N_COEFFS * S * limits.joint)[:, None]
+        block = ca.reshape(ca.vec(self._coeffs)[index.T.ravel().tolist()], K, N_COEFFS)
+
+        def derivative(extra: int, x: ca.MX | ca.DM) -> ca.MX:
+            """``d^(r + extra) q / dx^(r + extra)`` at ``x`` for every slot, by Horner's rule."""
+            total = (order + extra)[:, None]
+            falling = np.ones((K, N_COEFFS))
+            for i in range(N_COEFFS):
+                falling = np.where(i < total, falling * (power[None, :] - i), falling)
+            out = ca.MX.zeros(K, 1)
+            for exponent in range(N_COEFFS - 1, -1, -1):
+                # The coefficient of x**exponent: falling factorial times b[exponent + total].
+                weight = np.where(power[None, :] == exponent + total, falling, 0.0)
+                if np.any(weight):
+                    out = out * x + ca.sum2(block * ca.DM(weight))
+                else:
+                    out = out * x
+            return out
+
+        x0 = ca.DM(limits.x)
+        curvature = np.asarray(
+            ca.evalf(ca.substitute(derivative(2, x0), self._h, ca.DM(limits.h)))
+        ).ravel()
+        # Newton only at interior points with a usable curvature (not at an inflection).
+        interior = (limits.x > 0.0) & (limits.x < 1.0) & (np.abs(curvature) > 1e-12)
+        step = derivative(1, x0) / ca.if_else(ca.DM(interior), derivative(2, x0), 1.0)
+        x = x0 - step * ca.DM(interior.astype(float))
+        values = derivative(0, x)
+        per_time = self._spans[limits.span.tolist()] ** ca.DM(-order.astype(float))
+        mid = self._mid[order, limits.joint]
+        half = problem.band_scale[order, limits.joint]
+        return (values * per_time - ca.DM(mid)) / ca.DM(half)
+
+    def _nlp(
+        self,
+        limits: _LimitSet,
+        distances: _DistanceSet | None,
+        minimise: Minimise,
+        budget: float,
+    ) -> tuple[ca.Function, np.ndarray, np.ndarray]:
+        problem = self.problem
+        parts, lower, upper = [], [], []
+        if limits.span.size:
+            parts.append(self._limit_values(limits))
+            lower.append(np.full(limits.span.size, -1.0 + _BACKOFF))
+            upper.append(np.full(limits.span.size, 1.0 - _BACKOFF))
+        if math.isfinite(budget):
+            parts.append(self._duration if minimise == "jerk" else self._jerk)
+            lower.append([-np.inf])
+            upper.append([budget])
+        callback = None
+        if distances is not None and distances.pairs:
+            rows = ca.DM(self._rows(distances.span, distances.x))
+            configurations = ca.mtimes(rows, self._coeffs)  # (K, dof)
+            callback = DistanceCallback(problem.collision, distances.pairs)
+            parts.append(callback(ca.vec(configurations.T)))
+            lower.append(np.full(len(distances.pairs), distances.target))
+            upper.append(np.full(len(distances.pairs), np.inf))
+        objective = self._jerk if minimise == "jerk" else self._duration
+        g = ca.vertcat(*parts) if parts else ca.MX(0, 1)
+        options = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": self.config.tolerance,
+            "ipopt.max_iter": self.config.max_iterations,
+            # No relaxation of the bounds: the budget must hold to within the tolerance.
+            "ipopt.bound_relax_factor": 0.0,
+            "ipopt.max_wall_time": _MAX_WALL_TIME,
+            # Quasi-Newton: coal's distances have no second derivatives, and without obstacles
+            # it was measured as fast to converge as the exact Hessian over the paper
+            # benchmark's front (11 vs 12 iterations), at a third less time.
+            "ipopt.hessian_approximation": "limited-memory",
+        }
+        solver = ca.nlpsol("refine", "ipopt", {"x": self._h, "f": objective, "g": g}, options)
+        # CasADi caches the spline's derivative functions only while a solver using them lives:
+        # holding the previous solver until the next one is built saves ~0.1 s per build.
+        self._previous = solver
+        # CasADi holds no reference to a Python callback: keep it alive with the solver.
+        return _Solver(solver, callback), np.concatenate(lower), np.concatenate(upper)
+
+
+class _Solver:
+    """An ``nlpsol`` together with the Python callback it calls."""
+
+    def __init__(self, solver: ca.Function, callback: DistanceCallback | None) -> None:
+        self.solver = solver
+        self.callback = callback
+
+    def __call__(self, **kwargs: object) -> dict:
+        return self.solver(**kwargs)
+
+    def stats(self) -> dict:
+        return self.solver.stats()
