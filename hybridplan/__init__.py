@@ -1,16 +1,17 @@
 """hybridplan: time-jerk optimal trajectories through joint-space via-points.
 
 A quintic B-spline through the via-points (Zhang & Shi, Robotica 2021), exact kinematic limits, a
-constrained multi-objective particle swarm over the time intervals, and Pareto tools to measure the
-front and pick one trajectory.
+constrained multi-objective particle swarm over the time intervals, an optional Ipopt refinement of
+its members, and Pareto tools to measure the front and pick one trajectory.
 """
 
 from .collision import CollisionChecker
-from .config import BoundaryConditions, Limits, PlannerConfig, SwarmConfig
+from .config import BoundaryConditions, Limits, PlannerConfig, RefineConfig, SwarmConfig
 from .errors import HybridplanError, InvalidInput, NotSupportedYet, PlanningFailed
 from .geometry import Box, Capsule, ConvexHull, Cylinder, LinkBox, Sphere, Union
 from .planner import plan
 from .problem import TrajectoryProblem
+from .refine import ReferenceFront, Refinement, Refiner, reference_front
 from .result import Evaluation, Front, History, Metrics, PlanResult
 from .robot import Robot, puma560
 from .spline import TrajectorySamples, ViaPointSpline
@@ -38,6 +39,10 @@ __all__ = [
     "PlanResult",
     "PlannerConfig",
     "PlanningFailed",
+    "ReferenceFront",
+    "RefineConfig",
+    "Refinement",
+    "Refiner",
     "Robot",
     "SwarmConfig",
     "TrajectoryProblem",
@@ -45,4 +50,5 @@ __all__ = [
     "ViaPointSpline",
     "plan",
     "puma560",
+    "reference_front",
 ]

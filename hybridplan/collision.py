@@ -350,9 +350,10 @@ class CollisionChecker:
         arg = flat.argmin(axis=1) if flat.shape[1] else np.zeros(k, int)
         link, obstacle = np.unravel_index(arg, (len(self.links), max(len(self.parts), 1)))
         points = np.full((3, k, 3), np.nan)
-        for i in range(k) if self.parts else ():
-            points[:, i] = self._witness(frames, i, int(link[i]), int(obstacle[i]))
         distance = flat[np.arange(k), arg] if flat.shape[1] else np.full(k, np.inf)
+        for i in range(k) if self.parts else ():
+            # The precise solve's distance goes with its witness points and normal.
+            distance[i], *points[:, i] = self._gjk(frames, i, int(link[i]), int(obstacle[i]))
         return Distances(distance, link, obstacle, *points)
 
     def _bounds(self, frames: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -442,15 +443,11 @@ class CollisionChecker:
         value, _ = self._pair_distances(self._link_frames(Q), np.full(Q.shape[0], np.inf))
         return 2.0 * value[:, len(self.links) * len(self.parts) :].min(axis=1)
 
-    def _witness(
-        self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Witness points on the link and the obstacle, and the normal, of one pair (GJK)."""
-        return self._gjk(frames, i, b, o)[1:]
-
     def _gjk(
         self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, witness points on the link and the obstacle, and the normal of one pair,
+        from a precise GJK solve."""
         res = coal.DistanceResult()
         pose = coal.Transform3s(frames[0][i, b], frames[1][i, b])
         d = self._pairs[b][o](pose, self._obs_tf[o], _PRECISE, res)

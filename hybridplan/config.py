@@ -312,8 +312,7 @@ class PlannerConfig:
             "all",
         ):
             raise InvalidInput(
-                "refine must be 'none', 'selected', 'all' or a RefineConfig, got "
-                f"{self.refine!r}"
+                f"refine must be 'none', 'selected', 'all' or a RefineConfig, got {self.refine!r}"
             )
 
     @property

@@ -11,10 +11,11 @@ from . import cmopso
 from ._validation import as_float_array
 from .collision import CollisionChecker
 from .config import BoundaryConditions, Limits, PlannerConfig
-from .errors import InvalidInput, NotSupportedYet
+from .errors import InvalidInput
 from .geometry import LinkBox, as_obstacles, puma560_link_boxes
 from .pareto import fuzzy_select, hypervolume_2d, nondominated_mask, spacing, spread
 from .problem import TrajectoryProblem
+from .refine import Refiner, refine_front
 from .result import Front, Metrics, PlanResult
 from .robot import Robot, puma560
 
@@ -63,11 +64,6 @@ def plan(
     config = PlannerConfig() if config is None else config
     if not isinstance(config, PlannerConfig):
         raise InvalidInput(f"config must be a PlannerConfig, got {type(config).__name__}")
-    if config.refine != "none":
-        raise NotSupportedYet(
-            f"refine={config.refine!r} is not supported yet: the Ipopt refinement has not landed; "
-            "use refine='none'"
-        )
     robot = puma560() if robot is None else robot
     if not isinstance(limits, Limits):
         raise InvalidInput(f"limits must be a hybridplan.Limits, got {type(limits).__name__}")
@@ -114,11 +110,28 @@ def plan(
     )
     swarm_done = time.perf_counter()
     front, selected, metrics, success, message = assemble(problem, archive.X, archive.F)
+    swarm_front, swarm_metrics, records = None, None, ()
+    refined = time.perf_counter()
+    if config.refinement is not None:
+        swarm_front, swarm_metrics = front, metrics
+        refiner = Refiner(problem, config.refinement)
+        X, records = refine_front(
+            refiner, front.intervals, front.objectives, front.violation, selected
+        )
+        refined = time.perf_counter()
+        # Filtered again, measured again and selected again: refined members can dominate
+        # their neighbours, and the anchors widen the front.
+        front, selected, metrics, success, message = assemble(
+            problem, X, problem.evaluate(X).objectives
+        )
+        accepted = sum(r.accepted for r in records)
+        message += f"; refinement accepted {accepted} of {len(records)} solves"
     done = time.perf_counter()
     timings = {
         "setup": setup - start,
         "swarm": swarm_done - setup,
-        "selection": done - swarm_done,
+        "refinement": refined - swarm_done if records else 0.0,
+        "selection": done - refined if records else done - swarm_done,
         "total": done - start,
     }
     return PlanResult(
@@ -134,6 +147,9 @@ def plan(
         seed=config.seed,
         clearance=float(front.clearance[selected]),
         config=config,
+        refinements=records,
+        swarm_front=swarm_front,
+        swarm_metrics=swarm_metrics,
     )
 
 

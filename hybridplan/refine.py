@@ -40,6 +40,7 @@ from .config import EpsilonForm, RefineConfig
 from .distance import DistanceCallback
 from .errors import InvalidInput
 from .limits import critical_points, derivative_coeffs
+from .pareto import nondominated_mask
 from .problem import TrajectoryProblem
 from .spline import N_COEFFS, build_batch
 from .symbolic import spline_function
@@ -461,3 +462,147 @@ class _Solver:
 
     def stats(self) -> dict:
         return self.solver.stats()
+
+
+def refine_front(
+    refiner: Refiner, X: np.ndarray, F: np.ndarray, CV: np.ndarray, selected: int
+) -> tuple[np.ndarray, tuple[Refinement, ...]]:
+    """Refine the members of a front ``X`` ``(m, n_h)`` (objectives ``F``, violations ``CV``)
+    as ``refiner.config`` says: every member or only ``selected``, plus the two anchors.
+
+    Returns the new member set (refined members in place of their originals, anchors appended)
+    and one :class:`Refinement` per solve, anchors last (``budget == "none"``).
+    """
+    config = refiner.config
+    chosen = range(X.shape[0]) if config.members == "all" else [selected]
+    out = X.copy()
+    records = []
+    for i in chosen:
+        record = refiner.refine(X[i])
+        out[i] = record.intervals
+        records.append(record)
+    feasible = np.flatnonzero(CV == 0)
+    if config.members == "all" and config.anchors and feasible.size:
+        fastest = feasible[np.argmin(F[feasible, 0])]
+        smoothest = feasible[np.argmin(F[feasible, 1])]
+        for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
+            record = _anchor(refiner, X[index], minimise)
+            records.append(record)
+            if record.accepted:
+                out = np.vstack([out, record.intervals])
+    return out, tuple(records)
+
+
+def _anchor(refiner: Refiner, h: np.ndarray, minimise: Minimise) -> Refinement:
+    """One objective alone from ``h``: a new front member if the exact check passes."""
+    start = time.perf_counter()
+    problem = refiner.problem
+    before = problem.evaluate(h[None])
+    sol = refiner.solve(h, minimise)
+    after = problem.evaluate(sol.intervals[None])
+    ok = bool(after.violation[0] == 0)
+    goal = "fastest" if minimise == "time" else "smoothest"
+    return Refinement(
+        intervals=sol.intervals if ok else h,
+        before=before.objectives[0],
+        after=after.objectives[0] if ok else before.objectives[0],
+        violation_before=float(before.violation[0]),
+        violation_after=float(after.violation[0]),
+        accepted=ok,
+        budget="none",
+        status=sol.status,
+        iterations=sol.iterations,
+        rounds=sol.rounds,
+        message=f"{goal} trajectory: {sol.message}" if ok else f"no {goal} anchor: {sol.message}",
+        seconds=time.perf_counter() - start,
+    )
+
+
+@dataclass(frozen=True)
+class ReferenceFront:
+    """A deterministic epsilon-constraint front: ``intervals`` ``(P, n_h)`` s and
+    ``objectives`` ``(P, 2)`` sorted by duration, every member feasible; the first is the
+    fastest trajectory of the spline family, the last the smoothest. ``seconds`` wall time."""
+
+    intervals: np.ndarray
+    objectives: np.ndarray
+    seconds: float
+
+    def __len__(self) -> int:
+        return int(self.objectives.shape[0])
+
+
+def travel_start(problem: TrajectoryProblem) -> np.ndarray:
+    """Intervals proportional to each real interval's slowest joint at full speed (the first
+    and last split evenly around their virtual points), scaled onto the limits."""
+    via, speed = problem.via, problem.limits.velocity
+    real = np.abs(np.diff(via, axis=0) / speed).max(axis=1) + 1e-3
+    if problem.virtual_points == "free":
+        first, last = real[0] / 2.0, real[-1] / 2.0
+        h = np.concatenate([[first, first], real[1:-1], [last, last]])
+    else:
+        h = real
+    return _onto_limits(problem, np.clip(h, problem.lower, problem.upper))
+
+
+def _onto_limits(problem: TrajectoryProblem, h: np.ndarray) -> np.ndarray:
+    """``h`` scaled by its exact time scale, inside the interval bounds."""
+    c = float(problem.evaluate(h[None]).time_scale[0])
+    scaled = h * c * (1.0 + 1e-9) if math.isfinite(c) else h
+    return np.clip(scaled, problem.lower, problem.upper)
+
+
+def _scaled_to(problem: TrajectoryProblem, h: np.ndarray, duration: float) -> np.ndarray:
+    return np.clip(h * duration / h.sum(), problem.lower, problem.upper)
+
+
+def reference_front(
+    problem: TrajectoryProblem, points: int = 40, config: RefineConfig | None = None
+) -> ReferenceFront:
+    """The front by a deterministic epsilon-constraint sweep (no swarm).
+
+    The fastest trajectory comes from Ipopt started at :func:`travel_start` and at uniform
+    intervals (both scaled onto the limits), the smoothest from the longest intervals; between
+    them ``points - 2`` evenly spaced duration budgets ``T`` each get ``min S2 s.t. S1 <= T``
+    from three starts (the previous budget's solution, the fastest and the uniform one, each
+    scaled to ``T``); the best feasible result is kept and the set filtered for dominance.
+    """
+    if not isinstance(points, (int, np.integer)) or isinstance(points, bool) or points < 2:
+        raise InvalidInput(f"points must be an integer >= 2, got {points!r}")
+    start = time.perf_counter()
+    refiner = Refiner(problem, config)
+    uniform = _onto_limits(problem, np.full(problem.n_var, problem.upper.mean()))
+    starts = [travel_start(problem), uniform]
+    found_X, found_F = [], []
+
+    def keep(sol: Solution) -> np.ndarray | None:
+        if not sol.feasible:
+            return None
+        found_X.append(sol.intervals)
+        found_F.append(problem.evaluate(sol.intervals[None]).objectives[0])
+        return sol.intervals
+
+    fast = [keep(refiner.solve(h, "time")) for h in starts]
+    fast = [h for h in fast if h is not None]
+    if not fast:
+        raise InvalidInput("reference_front: no feasible fastest trajectory was found")
+    fastest = min(fast, key=lambda h: h.sum())
+    smoothest = keep(refiner.solve(problem.upper.copy(), "jerk"))
+    t_low = fastest.sum()
+    t_high = smoothest.sum() if smoothest is not None else problem.upper.sum()
+    previous = fastest
+    for duration in np.linspace(t_low, t_high, points)[1:-1]:
+        best = None
+        for h in (previous, fastest, starts[1]):
+            sol = refiner.solve(_scaled_to(problem, h, duration), "jerk", float(duration))
+            if sol.feasible:
+                S2 = problem.evaluate(sol.intervals[None]).objectives[0, 1]
+                if best is None or S2 < best[0]:
+                    best = (S2, sol)
+        if best is not None:
+            previous = keep(best[1])
+    X, F = np.array(found_X), np.array(found_F)
+    mask = nondominated_mask(F, np.zeros(len(F)))
+    X, F = X[mask], F[mask]
+    order = np.argsort(F[:, 0])
+    return ReferenceFront(X[order], F[order], time.perf_counter() - start)

@@ -119,7 +119,11 @@ class PlanResult:
     ``trajectory`` is the selected member as a :class:`ViaPointSpline`; ``selected`` its index in
     ``front``; ``clearance`` its certified clearance (m). When no feasible member was found
     ``success`` is false, ``selected`` is the least violating member and ``message`` says so.
-    ``timings`` are wall seconds per stage.
+    ``timings`` are wall seconds per stage (``swarm`` and ``refinement`` apart).
+
+    With refinement on, ``refinements`` holds one :class:`hybridplan.refine.Refinement` per
+    Ipopt solve (before/after objectives, Ipopt status, why a result was kept or rejected), and
+    ``swarm_front``/``swarm_metrics`` the front before refinement; otherwise they are empty.
     """
 
     front: Front
@@ -134,3 +138,6 @@ class PlanResult:
     seed: int
     clearance: float = float("inf")
     config: object = field(repr=False, default=None)
+    refinements: tuple = ()
+    swarm_front: Front | None = field(repr=False, default=None)
+    swarm_metrics: Metrics | None = None

@@ -7,7 +7,7 @@ import pytest
 
 import hybridplan as hp
 from hybridplan import paper
-from hybridplan.errors import InvalidInput, NotSupportedYet
+from hybridplan.errors import InvalidInput
 
 VIA = paper.via()
 LIMITS = paper.limits()
@@ -130,11 +130,9 @@ def test_bad_interval_bounds_are_rejected(bounds):
         hp.PlannerConfig(interval_bounds=bounds)
 
 
-def test_non_obstacles_and_refinement_are_refused_not_ignored():
+def test_non_obstacles_and_bad_refinement_are_refused_not_ignored():
     with pytest.raises(InvalidInput, match=r"obstacles\[0\]"):
         hp.plan(VIA, [object()], limits=LIMITS, config=SMALL)
-    with pytest.raises(NotSupportedYet, match="refine"):
-        hp.plan(VIA, limits=LIMITS, config=hp.PlannerConfig(swarm=SMALL.swarm, refine="all"))
     with pytest.raises(InvalidInput, match="refine"):
         hp.PlannerConfig(refine="everything")
 
