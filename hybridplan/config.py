@@ -204,6 +204,10 @@ class RefineConfig:
         With ``members="all"``, also solve for the fastest trajectory (from the fastest member)
         and for the smoothest one (from the slowest) and add both to the front: the two ends no
         epsilon-constraint of an existing member can reach.
+    fill_gaps : int
+        With ``members="all"``, after the members and anchors: this many extra solves, each at
+        the middle duration of the front's widest gap (by the area it leaves uncovered, the
+        hypervolume it costs), whose results join the front.
     max_rounds : int
         Exchange rounds per solve: the limits are imposed at the critical points of the current
         iterate, which are found again after each Ipopt solve until the exact check passes.
@@ -216,6 +220,7 @@ class RefineConfig:
     members: RefineMembers = "all"
     budget: EpsilonForm = "time"
     anchors: bool = True
+    fill_gaps: int = 10
     max_rounds: int = 10
     max_iterations: int = 300
     tolerance: float = 1e-10
@@ -227,10 +232,11 @@ class RefineConfig:
             raise InvalidInput(f"refine budget must be 'time' or 'jerk', got {self.budget!r}")
         if not isinstance(self.anchors, bool):
             raise InvalidInput(f"refine anchors must be True or False, got {self.anchors!r}")
-        for name in ("max_rounds", "max_iterations"):
+        for name in ("max_rounds", "max_iterations", "fill_gaps"):
             value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
-                raise InvalidInput(f"refine {name} must be a positive integer, got {value!r}")
+            low = 0 if name == "fill_gaps" else 1
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < low:
+                raise InvalidInput(f"refine {name} must be an integer >= {low}, got {value!r}")
         ok = isinstance(self.tolerance, (int, float)) and 0 < self.tolerance < 1
         if not ok:
             raise InvalidInput(f"refine tolerance must be in (0, 1), got {self.tolerance!r}")

@@ -7,19 +7,20 @@ CasADi differentiates the symbolic spline (:mod:`hybridplan.symbolic`) exactly; 
 from coal through :class:`hybridplan.distance.DistanceCallback` with their own exact Jacobian.
 
 Exact limits in a smooth NLP (an exchange loop). The largest value of a derivative over a span
-is not a smooth function of ``h``, but its value at a fixed local coordinate ``x`` is, and at a
-critical point its derivative in ``x`` is zero, so fixing ``x`` there is exact to first order.
-Each round imposes the limits at the critical points (span ends and stationary points,
+is not a smooth function of ``h``, but its value at a local coordinate ``x`` is. Each round
+imposes the limits at the critical points (span ends and stationary points,
 :func:`hybridplan.limits.critical_points`) of the current iterate whose value reaches half its
-band, solves, finds the critical points of the solution, and repeats until the exact check of
-:meth:`TrajectoryProblem.evaluate` passes. The NLP's limits sit a relative ``1e-8`` inside the
-true ones so that Ipopt's tolerance cannot leave the solution outside them.
+band; at an interior point the value is taken one symbolic Newton step toward the moving
+stationary point, so the constraint follows the peak to second order. After each solve the exact
+check of :meth:`TrajectoryProblem.evaluate` decides, and a failed check starts a round with the
+new iterate's critical points. The NLP's limits sit a relative ``1e-8`` inside the true ones so
+that Ipopt's tolerance cannot leave the solution outside them.
 
-Obstacles the same way: each round constrains the distance of the closest pair at the local
-minima (in time) of the clearance along the current iterate, sampled at a quarter of the
-collision resolution, to at least ``margin + resolution``. The certificate of the returned member
-(bisection down to ``resolution``, so within about half of it of the true clearance) then clears
-the margin; where it does not, the next round raises the target by the shortfall.
+Obstacles the same way: each round constrains every link-obstacle pair's local minima (in time)
+along the current iterate, sampled a quarter of the collision resolution of arm motion apart,
+with the points of earlier rounds, to at least a target a little above the margin. The exact
+certificate of the result decides; where it falls short of the margin, the next round raises the
+target by the shortfall.
 
 A result is accepted only if the exact evaluation finds it feasible (or less violating than its
 original) and weakly dominating the member it came from; otherwise the member is kept and the
@@ -56,7 +57,7 @@ _ACTIVATION = 0.5
 # the target plus this band (m) are constrained.
 _SAMPLES_PER_RESOLUTION = 4
 _DISTANCE_BAND = 0.05
-# A safety net per Ipopt solve (s); a healthy one takes milliseconds.
+# A safety net per Ipopt solve (s); a healthy one takes milliseconds to a second.
 _MAX_WALL_TIME = 20.0
 # The first distance target sits this many collision resolutions above the margin; a round
 # whose certificate falls short raises it by the shortfall.
@@ -70,8 +71,8 @@ class Refinement:
     ``intervals`` ``(n_h,)`` s is the returned member: the refined one when ``accepted``, else
     the original. ``before``/``after`` ``(2,)`` are its objectives (s, rad/s^3) before and after,
     ``violation_before``/``violation_after`` the exact constraint violations. ``budget`` is the
-    epsilon form used (``"time"``, ``"jerk"``, or ``"none"`` for an anchor, which optimises one
-    objective alone). ``status`` is Ipopt's return status of the last round, ``iterations`` the
+    epsilon form used (``"time"``, ``"jerk"``, ``"none"`` for an anchor, which optimises one
+    objective alone, or ``"gap"`` for a gap filler, a new member at a given duration). ``status`` is Ipopt's return status of the last round, ``iterations`` the
     Ipopt iterations over all ``rounds``, ``message`` what happened, ``seconds`` the wall time.
     """
 
@@ -170,11 +171,15 @@ class Refiner:
         F1, cv1 = final.objectives[0], float(final.violation[0])
         if cv0 == 0:
             better = cv1 == 0 and bool(np.all(F1 <= F0))
-            why = (
-                "the result is infeasible"
-                if cv1 > 0
-                else f"the result does not weakly dominate the member ({F1} vs {F0})"
-            )
+            if cv1 > 0:
+                why = "the result is infeasible"
+            elif np.allclose(F1, F0, rtol=1e-9, atol=0.0):
+                why = "the member is already optimal to the solver's tolerance"
+            else:
+                why = (
+                    f"the result does not weakly dominate the member ((S1, S2) = "
+                    f"({F1[0]:.7g}, {F1[1]:.7g}) vs ({F0[0]:.7g}, {F0[1]:.7g}))"
+                )
         else:
             better = cv1 < cv0
             why = f"the result violates the constraints no less (cv {cv1:.3g} vs {cv0:.3g})"
@@ -202,12 +207,9 @@ class Refiner:
         problem = self.problem
         start = self._member(h0)
         first = problem.evaluate(start[None])
-        # From a feasible start every round restarts there, so that the points gathered at the
-        # candidates only add constraints the start already meets (the classical exchange).
-        anchored = bool(first.violation[0] == 0)
         resolution = problem.collision.resolution if problem.collision else 0.0
         target, ceiling = problem.margin + _CLEARANCE_BACKOFF * resolution, math.inf
-        if problem.collision is not None and anchored:
+        if problem.collision is not None and first.violation[0] == 0:
             # The start is certified at its clearance: asking for no more keeps it feasible.
             ceiling = float(first.clearance[0])
             target = min(target, 0.5 * (problem.margin + ceiling))
@@ -217,8 +219,7 @@ class Refiner:
             limits = self._limit_set(candidate)
             distances = self._distance_set(candidate, target, distances)
             solver, lbg, ubg = self._nlp(limits, distances, minimise, budget)
-            x0 = start if anchored else candidate
-            sol = solver(x0=x0, lbx=problem.lower, ubx=problem.upper, lbg=lbg, ubg=ubg)
+            sol = solver(x0=candidate, lbx=problem.lower, ubx=problem.upper, lbg=lbg, ubg=ubg)
             stats = solver.stats()
             status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
             raw = np.asarray(sol["x"], dtype=float).ravel()
@@ -253,10 +254,19 @@ class Refiner:
     # ------------------------------------------------------------------ the NLP of one round
 
     def _member(self, h: object) -> np.ndarray:
-        arr = self.problem._check(np.atleast_2d(np.asarray(h, dtype=float)))
-        if arr.shape[0] != 1:
-            raise InvalidInput(f"h must be one decision vector ({self.problem.n_var},)")
-        return np.clip(arr[0], self.problem.lower, self.problem.upper)
+        problem = self.problem
+        arr = np.asarray(h, dtype=float)
+        if arr.shape != (problem.n_var,):
+            raise InvalidInput(
+                f"h must be one decision vector of shape ({problem.n_var},), got shape {arr.shape}"
+            )
+        arr = problem._check(arr[None])[0]
+        slack = 1e-12 * problem.upper
+        if np.any(arr < problem.lower - slack) or np.any(arr > problem.upper + slack):
+            raise InvalidInput(
+                f"h = {arr} s leaves the interval bounds [{problem.lower[0]}, {problem.upper[0]}]"
+            )
+        return np.clip(arr, problem.lower, problem.upper)
 
     def _within_budget(self, h: np.ndarray, minimise: Minimise, budget: float) -> np.ndarray:
         """Clip to the interval bounds and remove a budget overshoot of rounding size by uniform
@@ -470,8 +480,10 @@ def refine_front(
     """Refine the members of a front ``X`` ``(m, n_h)`` (objectives ``F``, violations ``CV``)
     as ``refiner.config`` says: every member or only ``selected``, plus the two anchors.
 
-    Returns the new member set (refined members in place of their originals, anchors appended)
-    and one :class:`Refinement` per solve, anchors last (``budget == "none"``).
+    Returns the new member set (refined members in place of their originals, then the anchors
+    and the gap fillers of ``config.fill_gaps``) and one :class:`Refinement` per solve in that
+    order (anchors with ``budget == "none"``, gap fillers with ``budget == "gap"``, whose
+    ``before`` is the left neighbour of the gap).
     """
     config = refiner.config
     chosen = range(X.shape[0]) if config.members == "all" else [selected]
@@ -490,7 +502,54 @@ def refine_front(
             records.append(record)
             if record.accepted:
                 out = np.vstack([out, record.intervals])
+    if config.members == "all":
+        for _ in range(config.fill_gaps):
+            record = _fill_gap(refiner, out)
+            if record is None:
+                break
+            records.append(record)
+            if record.accepted:
+                out = np.vstack([out, record.intervals])
     return out, tuple(records)
+
+
+def _fill_gap(refiner: Refiner, X: np.ndarray) -> Refinement | None:
+    """One solve at the middle duration of the widest gap of the feasible front of ``X``: the
+    gap between neighbours ``(T1, J1)``, ``(T2, J2)`` leaves ``(T2 - T1)(J1 - J2)`` uncovered.
+    ``None`` when fewer than two feasible members exist."""
+    start = time.perf_counter()
+    problem = refiner.problem
+    found = problem.evaluate(X)
+    ok = found.violation == 0
+    keep = np.flatnonzero(ok)[nondominated_mask(found.objectives[ok], found.violation[ok])]
+    if keep.size < 2:
+        return None
+    keep = keep[np.argsort(found.objectives[keep, 0])]
+    F = found.objectives[keep]
+    area = np.diff(F[:, 0]) * -np.diff(F[:, 1])
+    i = int(np.argmax(area))
+    duration = 0.5 * (F[i, 0] + F[i + 1, 0])
+    h = X[keep[i]]
+    sol = refiner.solve(_scaled_to(problem, h, duration), "jerk", float(duration))
+    after = problem.evaluate(sol.intervals[None])
+    accepted = bool(after.violation[0] == 0)
+    return Refinement(
+        intervals=sol.intervals if accepted else h,
+        before=F[i],
+        after=after.objectives[0] if accepted else F[i],
+        violation_before=0.0,
+        violation_after=float(after.violation[0]),
+        accepted=accepted,
+        budget="gap",
+        status=sol.status,
+        iterations=sol.iterations,
+        rounds=sol.rounds,
+        message=(
+            f"gap filler at T = {duration:.6g} s between members at {F[i, 0]:.6g} and "
+            f"{F[i + 1, 0]:.6g} s: {sol.message}"
+        ),
+        seconds=time.perf_counter() - start,
+    )
 
 
 def _anchor(refiner: Refiner, h: np.ndarray, minimise: Minimise) -> Refinement:

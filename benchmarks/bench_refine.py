@@ -1,0 +1,142 @@
+"""Refinement benchmark: swarm alone against the hybrid, and both against a reference front.
+
+    python benchmarks/bench_refine.py            # full: 5 seeds, reference front of 100 points
+    python benchmarks/bench_refine.py --quick    # smoke version for CI
+
+On the obstacle-free paper benchmark: the swarm alone (``refine="none"``) and the hybrid
+(``refine="all"``: every archive member refined, plus the fastest and smoothest anchors), seed
+by seed in one process, against the deterministic epsilon-constraint reference front of
+:func:`hybridplan.reference_front`. Targets (issue 4): refining every member takes 5 s or less,
+the refined front's hypervolume is at least 0.999 of the reference's, and its minimum time is
+within 0.01 % of the reference's. The full run also refines the selected member and the whole
+front of obstacle scene (c). Prints medians; not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections import Counter
+
+import numpy as np
+
+import hybridplan as hp
+from hybridplan import paper
+from hybridplan.pareto import hypervolume_2d
+
+
+def _config(refine: str, seed: int, swarm: hp.SwarmConfig) -> hp.PlannerConfig:
+    return hp.PlannerConfig(
+        swarm=swarm, seed=seed, interval_bounds=paper.INTERVAL_BOUNDS, refine=refine
+    )
+
+
+def obstacle_free(seeds: list[int], points: int, swarm: hp.SwarmConfig) -> None:
+    via, limits = paper.via(), paper.limits()
+    problem = hp.TrajectoryProblem(via, limits, paper.INTERVAL_BOUNDS)
+    ref = hp.reference_front(problem, points=points)
+    ref_hv = hypervolume_2d(ref.objectives, problem.reference_point)
+    ref_tmin = float(ref.objectives[0, 0])
+    print(
+        f"\nReference front: {len(ref)} points in {ref.seconds:.2f} s, minimum time "
+        f"{ref_tmin:.6f} s, hypervolume {ref_hv:.4f} s*rad/s^3"
+    )
+    rows = {"none": [], "all": []}
+    records = []
+    for seed in seeds:
+        for refine in ("none", "all"):
+            start = time.perf_counter()
+            result = hp.plan(via, limits=limits, config=_config(refine, seed, swarm))
+            wall = time.perf_counter() - start
+            rows[refine].append(
+                (
+                    result.metrics.min_time,
+                    result.metrics.hypervolume,
+                    wall,
+                    result.timings["swarm"],
+                    result.timings["refinement"],
+                )
+            )
+            if refine == "all":
+                records.extend(result.refinements)
+    median = {k: np.median(np.array(v), axis=0) for k, v in rows.items()}
+    print(f"\nSwarm alone vs hybrid, medians over seeds {seeds}")
+    print(f"{'':>22} {'swarm':>12} {'hybrid':>12}")
+    labels = ("minimum time (s)", "hypervolume", "wall time (s)", "swarm time (s)")
+    for i, label in enumerate(labels):
+        print(f"{label:>22} {median['none'][i]:>12.6g} {median['all'][i]:>12.6g}")
+    print(f"{'refinement time (s)':>22} {'':>12} {median['all'][4]:>12.3f}")
+    hybrid = np.array(rows["all"])
+    swarm = np.array(rows["none"])
+    print("\nAgainst the reference front (worst seed in brackets)")
+    print(
+        f"  hypervolume ratio: swarm {np.median(swarm[:, 1]) / ref_hv:.5f} "
+        f"[{swarm[:, 1].min() / ref_hv:.5f}], hybrid {np.median(hybrid[:, 1]) / ref_hv:.5f} "
+        f"[{hybrid[:, 1].min() / ref_hv:.5f}]   (target >= 0.999)"
+    )
+    gap = (hybrid[:, 0] - ref_tmin) / ref_tmin * 100
+    swarm_gap = (swarm[:, 0] - ref_tmin) / ref_tmin * 100
+    print(
+        f"  minimum time above the reference's: swarm {np.median(swarm_gap):.4f} %, hybrid "
+        f"{np.median(gap):.6f} % [{gap.max():.6f} %]   (target <= 0.01 %)"
+    )
+    print(
+        f"  refinement of every member: median {median['all'][4]:.2f} s, worst "
+        f"{hybrid[:, 4].max():.2f} s   (target <= 5 s)"
+    )
+    members = [r for r in records if r.budget != "none"]
+    accepted = [r for r in members if r.accepted]
+    print(
+        f"\nPer member ({len(members)} solves over {len(seeds)} seeds): accepted "
+        f"{len(accepted)}, median {1000 * statistics.median(r.seconds for r in members):.1f} ms, "
+        f"median {statistics.median(r.iterations for r in members):.0f} Ipopt iterations, "
+        f"rounds {dict(sorted(Counter(r.rounds for r in members).items()))}"
+    )
+    kept = Counter(r.message.split(";")[0] for r in members if not r.accepted)
+    for reason, count in kept.most_common():
+        print(f"  kept {count}: {reason}")
+    if accepted:
+        gain = np.array([(r.before[1] - r.after[1]) / r.before[1] for r in accepted])
+        print(
+            f"  jerk objective lowered by median {100 * np.median(gain):.2f} % "
+            f"(max {100 * gain.max():.2f} %) at unchanged duration"
+        )
+
+
+def obstacles(scene: str, swarm: hp.SwarmConfig, members: tuple[str, ...]) -> None:
+    via, obs = paper.obstacle_scene(scene)
+    print(f"\nObstacle scene ({scene}), seed 0")
+    print(
+        f"{'refine':>10} {'min time':>10} {'hypervol':>10} {'accepted':>10} "
+        f"{'swarm s':>8} {'refine s':>9}"
+    )
+    for refine in members:
+        result = hp.plan(via, obs, limits=paper.limits(), config=_config(refine, 0, swarm))
+        n = len(result.refinements)
+        ok = sum(r.accepted for r in result.refinements)
+        print(
+            f"{refine:>10} {result.metrics.min_time:>10.4f} {result.metrics.hypervolume:>10.4f} "
+            f"{f'{ok}/{n}':>10} {result.timings['swarm']:>8.2f} "
+            f"{result.timings['refinement']:>9.2f}"
+        )
+        kept = Counter(r.message.split(";")[0] for r in result.refinements if not r.accepted)
+        for reason, count in kept.most_common():
+            print(f"{'':>12}kept {count}: {reason}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="tiny settings (CI smoke run)")
+    args = parser.parse_args()
+    if args.quick:
+        swarm = hp.SwarmConfig(size=20, iterations=10, repository=20)
+        obstacle_free([0], points=6, swarm=swarm)
+        return
+    swarm = hp.SwarmConfig()
+    obstacle_free([0, 1, 2, 3, 4], points=100, swarm=swarm)
+    obstacles("c", swarm, ("none", "selected", "all"))
+
+
+if __name__ == "__main__":
+    main()
