@@ -72,8 +72,9 @@ class Refinement:
     the original. ``before``/``after`` ``(2,)`` are its objectives (s, rad/s^3) before and after,
     ``violation_before``/``violation_after`` the exact constraint violations. ``budget`` is the
     epsilon form used (``"time"``, ``"jerk"``, ``"none"`` for an anchor, which optimises one
-    objective alone, or ``"gap"`` for a gap filler, a new member at a given duration). ``status`` is Ipopt's return status of the last round, ``iterations`` the
-    Ipopt iterations over all ``rounds``, ``message`` what happened, ``seconds`` the wall time.
+    objective alone, or ``"gap"`` for a gap filler, a new member at a given duration).
+    ``status`` is Ipopt's return status of the last round, ``iterations`` the Ipopt iterations
+    over all ``rounds``, ``message`` what happened, ``seconds`` the wall time.
     """
 
     intervals: np.ndarray
