@@ -207,13 +207,10 @@ class Refiner:
             raise InvalidInput(f"minimise must be 'time' or 'jerk', got {minimise!r}")
         problem = self.problem
         start = self._member(h0)
-        first = problem.evaluate(start[None])
         resolution = problem.collision.resolution if problem.collision else 0.0
-        target, ceiling = problem.margin + _CLEARANCE_BACKOFF * resolution, math.inf
-        if problem.collision is not None and first.violation[0] == 0:
-            # The start is certified at its clearance: asking for no more keeps it feasible.
-            ceiling = float(first.clearance[0])
-            target = min(target, 0.5 * (problem.margin + ceiling))
+        # Distances are held at sampled local minima, which move as h changes: the target's
+        # head room over the margin absorbs that, and grows where a certificate falls short.
+        target = problem.margin + _CLEARANCE_BACKOFF * resolution
         status, iterations = "", 0
         candidate, distances = start, None
         for round_ in range(1, self.config.max_rounds + 1):
@@ -239,9 +236,9 @@ class Refiner:
                 )
             if found.collision[0] > 0 and found.clearance[0] > target - resolution:
                 # Clear at the constrained points, but the certificate fell short of the
-                # margin: aim higher by the shortfall (no higher than the start's clearance).
+                # margin: aim higher by the shortfall.
                 shortfall = problem.margin - found.clearance[0]
-                target = min(target + shortfall + _CLEARANCE_BACKOFF * resolution, ceiling)
+                target += shortfall + _CLEARANCE_BACKOFF * resolution
         return Solution(
             candidate,
             False,
