@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 
-from .errors import InvalidInput
+from .errors import InvalidInput, PlanningFailed
 from .geometry import Box, Capsule, Cylinder, LinkBox, Sphere, as_obstacles
 from .limits import bernstein_matrix, derivative_coeffs
 from .robot import Robot
@@ -161,11 +161,14 @@ def _warm_request() -> coal.DistanceRequest:
     return request
 
 
-# Witness points feed the refinement's distance gradients: GJK and EPA to 1e-10 m instead of the
-# default 1e-6 m (curved shapes such as cylinders otherwise give gradients noisy to ~1e-4).
+# Witness points feed the refinement's distance gradients: GJK to 1e-10 m instead of the default
+# 1e-6 m (curved shapes such as cylinders otherwise give gradients noisy to ~1e-4), EPA to 1e-8 m
+# (at 1e-9 and below coal 3.0.3's EPA fails on some shallow box-cylinder penetrations and
+# returns -DBL_MAX).
 _PRECISE = coal.DistanceRequest()
 _PRECISE.gjk_tolerance = 1e-10
-_PRECISE.epa_tolerance = 1e-10
+_PRECISE.epa_tolerance = 1e-8
+_IMPLAUSIBLE = 1e6  # m: no distance between a robot and its workspace comes near
 
 
 def _transform(pose: np.ndarray) -> coal.Transform3s:
@@ -451,6 +454,15 @@ class CollisionChecker:
         res = coal.DistanceResult()
         pose = coal.Transform3s(frames[0][i, b], frames[1][i, b])
         d = self._pairs[b][o](pose, self._obs_tf[o], _PRECISE, res)
+        if not abs(d) < _IMPLAUSIBLE:
+            # A failed solve (coal reports -DBL_MAX): the default tolerances instead.
+            res.clear()
+            d = self._pairs[b][o](pose, self._obs_tf[o], coal.DistanceRequest(), res)
+            if not abs(d) < _IMPLAUSIBLE:
+                raise PlanningFailed(
+                    f"coal failed on link {self.links[b].name!r} and obstacle part {o} "
+                    f"(distance {d})"
+                )
         return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
 
     def pair(self, q: object, link: int, part: int) -> PairDistance:

@@ -155,7 +155,13 @@ class Refiner:
 
     def refine(self, h: object, budget: EpsilonForm | None = None) -> Refinement:
         """Refine one member ``h`` ``(n_h,)`` with the epsilon form ``budget`` (default: the
-        configuration's). Never returns a worse member."""
+        configuration's). Never returns a worse member.
+
+        A feasible member gets ``min S2 s.t. S1 <= T_m`` (``"time"``) or ``min S1 s.t.
+        S2 <= J_m`` (``"jerk"``); an infeasible one gets the budgeted objective minimised without
+        a bound (``min S1`` for ``"time"``: the fastest feasible trajectory near it), and is
+        replaced if the result violates less.
+        """
         start = time.perf_counter()
         budget = self.config.budget if budget is None else budget
         if budget not in ("time", "jerk"):
@@ -163,10 +169,13 @@ class Refiner:
         h0 = self._member(h)
         first = self.problem.evaluate(h0[None])
         F0, cv0 = first.objectives[0], float(first.violation[0])
-        minimise: Minimise = "jerk" if budget == "time" else "time"
-        # Only a feasible member has objectives worth keeping within: an infeasible one is
-        # dominated by any feasible result (Definition 2).
-        limit = (F0[0] if budget == "time" else F0[1]) if cv0 == 0 else math.inf
+        if cv0 == 0:
+            minimise: Minimise = "jerk" if budget == "time" else "time"
+            limit = F0[0] if budget == "time" else F0[1]
+        else:
+            # An infeasible member is dominated by any feasible result (Definition 2); the
+            # nearest repair keeps its spirit: the budgeted objective is minimised instead.
+            minimise, limit = ("time" if budget == "time" else "jerk"), math.inf
         sol = self.solve(h0, minimise, limit)
         final = self.problem.evaluate(sol.intervals[None])
         F1, cv1 = final.objectives[0], float(final.violation[0])
