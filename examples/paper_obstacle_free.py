@@ -5,6 +5,12 @@ the paper's kinematic limits (Table IV) and swarm settings, prints our versions 
 and the front statistics next to the figures the paper reports, and writes Figs. 4-10 (plus the
 swarm's convergence) as PNG files.
 
+By default the swarm's front is then refined with Ipopt: every member, the fastest and the
+smoothest trajectory and a few gap fillers (the hybrid stage, not in the paper; about 4 s). The
+script prints the front before and after refinement side by side and draws both in
+``fronts_refined.png``. The paper's tables and figures show the refined front; ``--refine none``
+gives the swarm's alone.
+
     python examples/paper_obstacle_free.py --out paper_figures
 
 Everything is computed in SI units and radians; degrees appear only in what is printed and
@@ -14,13 +20,21 @@ plotted, for comparison with the paper.
 from __future__ import annotations
 
 import argparse
+import textwrap
 
 import numpy as np
 
 import hybridplan as hp
 from hybridplan import paper, plotting
 from hybridplan.pareto import spacing, spread
-from hybridplan.reproduce import add_run_options, run_config, table
+from hybridplan.reproduce import (
+    add_run_options,
+    refinement_setting,
+    refinement_summary,
+    refinement_table,
+    run_config,
+    table,
+)
 
 # The benchmark data (deg, as published) and our position limits and interval bounds.
 VIA_DEG = paper.VIA_DEG
@@ -48,7 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         description="Reproduce Zhang & Shi (2021) section 5.1 (obstacle-free PUMA560 benchmark).",
     )
-    add_run_options(p)
+    add_run_options(p, refine_default="all")
     p.add_argument(
         "--no-time-scaling",
         dest="time_scaling",
@@ -58,6 +72,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="print nothing; only write the figures")
     return p
+
+
+def _refined_fronts(result: hp.PlanResult):
+    """The refined front, with the swarm's (its feasible members) overlaid."""
+    swarm = result.swarm_front
+    return plotting.plot_front(
+        result.front,
+        result.selected,
+        reference=[(swarm.objectives[swarm.violation == 0], "swarm front (before refinement)")],
+        label="hybrid front, refined",
+        title="Pareto front before and after the Ipopt refinement",
+    )
 
 
 def _time_labels(n_via: int) -> list[str]:
@@ -103,9 +129,10 @@ def _report(
         f"interval bounds [{INTERVAL_BOUNDS[0]}, {INTERVAL_BOUNDS[1]}] s for each of the "
         f"{front.intervals.shape[1]} intervals (ours; the paper does not state them)"
     )
+    say(refinement_setting(args.refine))
     say(
-        f"run time: {result.timings['total']:.3f} s (swarm {result.timings['swarm']:.3f} s), "
-        f"{result.evaluations} evaluations"
+        f"run time: {result.timings['total']:.3f} s (swarm {result.timings['swarm']:.3f} s, "
+        f"refinement {result.timings['refinement']:.3f} s), {result.evaluations} evaluations"
     )
     if result.success:
         say(f"status: {n_feasible} of {len(front)} front members feasible")
@@ -219,10 +246,32 @@ def _report(
         f"jerk limits ({metrics.reference_point[1] * RAD2DEG:g} deg/s^3);"
     )
     say("  divided by the area of the box from the ideal point (sum of lower interval bounds, 0).")
+    if result.swarm_metrics is not None:
+        say("")
+        say(_comparison(result))
     return out
 
 
-def _note(result: hp.PlanResult, limits: hp.Limits, member: int) -> list[str]:
+def _comparison(result: hp.PlanResult) -> str:
+    """The swarm's front against the refined one."""
+    return "\n".join(
+        [
+            "Refinement: the swarm's front and the hybrid (refined) one",
+            refinement_table(result),
+            textwrap.fill(
+                "refinement: "
+                + refinement_summary(result.refinements, result.timings["refinement"]),
+                width=90,
+                initial_indent="  ",
+                subsequent_indent="    ",
+            ),
+            "  Both fronts are measured alike (feasible members, the same reference point); SP",
+            "  and Delta normalise each front over its own range, which the refinement can widen.",
+        ]
+    )
+
+
+def _note(result: hp.PlanResult, limits: hp.Limits, member: int, refine: str) -> list[str]:
     front = result.front
     t_min = front.objectives[member, 0]
     bounds = np.stack([limits.velocity, limits.acceleration, limits.jerk])
@@ -243,16 +292,7 @@ def _note(result: hp.PlanResult, limits: hp.Limits, member: int) -> list[str]:
         "    and lets violating trajectories through.",
         f"  * Minimum time: our shortest member ({t_min:.3f} s) reaches at most {top}",
         f"    limit of joint {joint + 1}.",
-        *(
-            [
-                "    No limit is active there, so the swarm has not reached the true minimum",
-                "    time under our limits. Both shortest times, ours and the paper's, are swarm",
-                "    results and not optima. Closing that gap is the job of the local refinement",
-                "    stage, which has not landed yet.",
-            ]
-            if use[order, joint] < 0.999
-            else ["    A limit is active there (necessary for minimum time, not sufficient)."]
-        ),
+        *_minimum_time_note(use[order, joint] >= 0.999, refine, _is_anchor(result, t_min)),
         "  * Jerk index: we use S2 = sum_i sqrt(1/T * integral of jerk_i^2 dt), computed exactly",
         "    in rad/s^3 and multiplied by 180/pi. The paper reports deg/s^3 but states neither",
         "    its conversion nor its quadrature, so its jerk scale may differ from ours.",
@@ -261,6 +301,32 @@ def _note(result: hp.PlanResult, limits: hp.Limits, member: int) -> list[str]:
         "    neither.",
     ]
     return lines
+
+
+def _is_anchor(result: hp.PlanResult, duration: float) -> bool:
+    """Whether a member of this duration (s) is the refinement's accepted fastest anchor."""
+    return any(
+        r.budget == "none" and r.accepted and abs(r.after[0] - duration) <= 1e-9
+        for r in result.refinements
+    )
+
+
+def _minimum_time_note(active: bool, refine: str, anchor: bool) -> list[str]:
+    if active:
+        lines = ["    A limit is active there (necessary for minimum time, not sufficient)."]
+        if anchor:
+            lines += ["    The member is Ipopt's fastest trajectory, a local optimum."]
+        return lines
+    if refine == "all":
+        return [
+            "    No limit is active there: Ipopt's fastest trajectory was not accepted (see the",
+            "    refinement summary above for why), so the minimum time is not reached.",
+        ]
+    return [
+        "    No limit is active there, so the swarm has not reached the true minimum time",
+        "    under our limits. Both shortest times, ours and the paper's, are swarm results",
+        "    and not optima; --refine all (the default) closes the gap with Ipopt.",
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -308,6 +374,14 @@ def main(argv: list[str] | None = None) -> int:
             lambda: plotting.plot_history(result.history),
         )
     )
+    if result.swarm_front is not None:
+        figures.append(
+            (
+                "fronts_refined.png",
+                "front before and after refinement (not in the paper)",
+                lambda: _refined_fronts(result),
+            )
+        )
     written = []
     for name, caption, make in figures:
         path = args.out / name
@@ -316,7 +390,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if not args.quiet:
         lines = _report(result, args, limits, member, trajectory)
-        lines += ["", *_note(result, limits, member), "", f"Figures written to {args.out}:"]
+        lines += ["", *_note(result, limits, member, args.refine), ""]
+        lines += [f"Figures written to {args.out}:"]
         width = max(len(p.name) for p, _ in written)
         lines += [f"  {p.name.ljust(width)}  {caption}" for p, caption in written]
         print("\n".join(lines))

@@ -8,6 +8,11 @@ obstacle of its scene, the via configurations stay clear, and collision-free tra
 still exist. The script checks and prints those three properties per scene, plans with the
 obstacles, compares with the obstacle-free run and writes the paper's Figs. 11-16 as PNG files.
 
+By default the selected member of each run is refined with Ipopt (the hybrid stage, not in the
+paper); the script prints each scene's front before and after refinement side by side and draws
+both in ``scene_<key>_fronts_refined.png``. ``--refine all`` refines every member (about a second
+per member with obstacles), ``--refine none`` gives the swarm's fronts alone.
+
     python examples/paper_obstacles.py --out obstacle_figures
 
 Everything is computed in SI units and radians; degrees appear only in what is printed and
@@ -17,6 +22,7 @@ plotted, for comparison with the paper.
 from __future__ import annotations
 
 import argparse
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +32,14 @@ import hybridplan as hp
 from hybridplan import paper, plotting
 from hybridplan.collision import CollisionChecker
 from hybridplan.geometry import Box, Cylinder, Sphere, puma560_link_boxes
-from hybridplan.reproduce import add_run_options, run_config, table
+from hybridplan.reproduce import (
+    add_run_options,
+    refinement_setting,
+    refinement_summary,
+    refinement_table,
+    run_config,
+    table,
+)
 
 RAD2DEG = float(np.rad2deg(1.0))
 INTERVAL_BOUNDS = paper.INTERVAL_BOUNDS
@@ -91,7 +104,12 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         description="Reproduce Zhang & Shi (2021) section 5.2 (PUMA560 among obstacles).",
     )
-    add_run_options(p)
+    add_run_options(
+        p,
+        refine_default="selected",
+        refine_note="; with obstacles 'all' takes about a second per member, some 2 minutes "
+        "per scene at the paper's settings",
+    )
     p.add_argument(
         "--scenes",
         type=_scene_list,
@@ -294,10 +312,28 @@ def _report(
             f"({100.0 * d_min / Ff[:, 0].min():+.1f} %);"
         )
         say(f"  selected member {d_sel:+.3f} s, S2 {d_jerk:+.2f} deg/s^3 (fuzzy selection).")
+    if result.swarm_metrics is not None:
+        say("")
+        say(f"Refinement of scene ({scene.key}): the swarm's front and the hybrid (refined) one")
+        say(refinement_table(result))
+        for name, run in (("with the obstacles", result), ("obstacle-free run", free)):
+            summary = refinement_summary(run.refinements, run.timings["refinement"])
+            say(_wrap(f"{name}: {summary}"))
     return out
 
 
-def _note(margin: float) -> list[str]:
+def _wrap(text: str) -> str:
+    return textwrap.fill(text, width=90, initial_indent="  ", subsequent_indent="    ")
+
+
+def _note(margin: float, refine: str) -> list[str]:
+    refinement = [
+        "  * Refinement: Ipopt polishes a member within its duration (least jerk with S1 no",
+        "    longer), with the exact limits and the certified clearance; a result replaces the",
+        "    member only when the exact check passes and it is no worse in both objectives.",
+        "    Members that hug an obstacle are often kept (the summaries count why). The",
+        "    obstacle-free column is refined alike.",
+    ]
     return [
         "Notes",
         "  * The paper publishes no obstacle data for section 5.2 (sizes and positions appear",
@@ -321,6 +357,7 @@ def _note(margin: float) -> list[str]:
         "    the end-effector path in the figures is the wrist centre's.",
         "  * The paper's limits are checked exactly (Table IV, as in section 5.1); the paper's",
         "    Figs. 13-16 show case (c) only, we draw them for every scene.",
+        *(refinement if refine != "none" else []),
     ]
 
 
@@ -366,12 +403,32 @@ def _figures(
             ),
         ),
     ]
+    if result.swarm_front is not None:
+        figures.append(
+            (
+                f"scene_{k}_fronts_refined.png",
+                f"front before and after refinement ({k}; not in the paper)",
+                lambda: _refined_fronts(result),
+            )
+        )
     written = []
     for name, caption, make in figures:
         path = out / name
         plotting.save_figure(make(), path)
         written.append((path, caption))
     return written
+
+
+def _refined_fronts(result: hp.PlanResult):
+    """The refined front with the swarm's (its feasible members) overlaid."""
+    swarm = result.swarm_front
+    return plotting.plot_front(
+        result.front,
+        result.selected,
+        reference=[(swarm.objectives[swarm.violation == 0], "swarm front (before refinement)")],
+        label="hybrid front, refined",
+        title="Pareto front with obstacles, before and after the Ipopt refinement",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -390,6 +447,7 @@ def main(argv: list[str] | None = None) -> int:
         f"swarm {args.swarm}, repository {args.repository}, iterations {args.iterations}, "
         f"seed {args.seed}; margin {1e3 * config.margin:g} mm; interval bounds "
         f"[{INTERVAL_BOUNDS[0]}, {INTERVAL_BOUNDS[1]}] s (ours)",
+        refinement_setting(args.refine),
         "The obstacle-free run uses the same settings; distances are in mm, negative is a",
         "penetration depth. Members are numbered from 1 in order of increasing duration.",
         "",
@@ -412,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
         written += _figures(scene, robot, links, limits, result, free, config.margin, args.out)
 
     if not args.quiet:
-        lines += [*_note(config.margin), "", f"Figures written to {args.out}:"]
+        lines += [*_note(config.margin, args.refine), "", f"Figures written to {args.out}:"]
         width = max(len(p.name) for p, _ in written)
         lines += [f"  {p.name.ljust(width)}  {caption}" for p, caption in written]
         print("\n".join(lines))

@@ -127,6 +127,8 @@ def plot_front(
     deg: bool = True,
     reference: object | None = None,
     labels: Sequence[str] | None = None,
+    label: str = "front",
+    title: str = "Pareto front of time-jerk optimisation",
 ) -> Figure:
     """The Pareto front, duration against jerk index (paper Fig. 4).
 
@@ -142,6 +144,10 @@ def plot_front(
         Extra fronts (s, rad/s^3) to overlay, e.g. a reference front or another run's front.
     labels : sequence of str, optional
         Labels of the extra fronts, one per entry of ``reference`` (overrides pair labels).
+    label : str
+        Legend label of ``front``, followed by its number of feasible members.
+    title : str
+        Axes title.
     """
     front = _check_front(front)
     sel = _check_selected(selected, len(front))
@@ -161,7 +167,7 @@ def plot_front(
         lw=1,
         color="C0",
         gid="front",
-        label=f"front ({int(ok.sum())} feasible members)",
+        label=f"{label} ({int(ok.sum())} feasible members)",
     )
     if np.any(~ok):
         ax.plot(
@@ -173,7 +179,7 @@ def plot_front(
             label=f"infeasible ({int((~ok).sum())})",
         )
     markers = "sD^v<>"
-    for i, (objectives, label) in enumerate(extras):
+    for i, (objectives, extra_label) in enumerate(extras):
         order = np.argsort(objectives[:, 0], kind="stable")
         ax.plot(
             objectives[order, 0],
@@ -183,15 +189,15 @@ def plot_front(
             lw=1,
             color=f"C{(i + 2) % 10}",
             gid="extra-front",
-            label=label,
+            label=extra_label,
         )
     if sel is not None:
         t, s2 = F[sel, 0], F[sel, 1] * k
-        label = f"selected: member {sel + 1} (T = {t:.3f} s, S2 = {s2:.4g} {unit})"
-        _mark_selected(ax, t, s2, label)
+        mark = f"selected: member {sel + 1} (T = {t:.3f} s, S2 = {s2:.4g} {unit})"
+        _mark_selected(ax, t, s2, mark)
     ax.set_xlabel("S1: duration T (s)")
     ax.set_ylabel(f"S2: jerk index ({unit})")
-    ax.set_title("Pareto front of time-jerk optimisation")
+    ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
     return fig

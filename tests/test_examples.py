@@ -6,7 +6,10 @@ computations), never of pixels.
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import importlib.util
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +20,12 @@ import pytest
 import hybridplan as hp
 from hybridplan import paper, plotting
 from hybridplan.errors import InvalidInput
+from hybridplan.reproduce import (
+    add_run_options,
+    refinement_setting,
+    refinement_summary,
+    refinement_table,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -30,6 +39,8 @@ FIGURES = (
     "joint_jerk.png",
     "convergence.png",
 )
+REFINED_FIGURE = "fronts_refined.png"
+COMPARISON = "Refinement: the swarm's front and the hybrid (refined) one"
 VIA = paper.via()
 LIMITS = paper.limits()
 
@@ -49,21 +60,36 @@ def result() -> hp.PlanResult:
     return hp.plan(VIA, limits=LIMITS, config=config)
 
 
+@pytest.fixture(scope="module")
+def refined() -> hp.PlanResult:
+    swarm = hp.SwarmConfig(size=10, iterations=3, repository=10)
+    return hp.plan(VIA, limits=LIMITS, config=hp.PlannerConfig(seed=1, swarm=swarm, refine="all"))
+
+
 def _lines(fig, gid: str, axis: int = 0):
     return [line for line in fig.axes[axis].lines if line.get_gid() == gid]
+
+
+def _minimum_times(text: str) -> tuple[float, float]:
+    """The swarm's and the hybrid minimum time (s) of the printed comparison table."""
+    table = text.split(COMPARISON, 1)[1]
+    found = re.search(r"^\s*minimum time T \(s\)\s+(\S+)\s+(\S+)\s", table, re.MULTILINE)
+    assert found, "no minimum-time row in the comparison"
+    return float(found[1]), float(found[2])
 
 
 # ---------------------------------------------------------------------------- the example script
 
 
 def test_paper_obstacle_free_runs(tmp_path, capsys):
+    """Default settings but the swarm's sizes: every member is refined (--refine all)."""
     script = _load_script("paper_obstacle_free")
     out_dir = tmp_path / "figures"
     code = script.main(
         ["--out", str(out_dir), "--swarm", "20", "--iterations", "5", "--repository", "20"]
     )
     assert code == 0
-    for name in FIGURES:
+    for name in (*FIGURES, REFINED_FIGURE):
         data = (out_dir / name).read_bytes()
         assert len(data) > len(PNG_SIGNATURE)
         assert data[:8] == PNG_SIGNATURE, name
@@ -86,16 +112,121 @@ def test_paper_obstacle_free_runs(tmp_path, capsys):
         assert figure in text, figure
     assert "d_f = d_l = 0" in text
     assert "swarm 20, repository 20, iterations 5, seed 0" in text
-    for name in FIGURES:
+    for name in (*FIGURES, REFINED_FIGURE):
         assert name in text
+    assert "refinement: Ipopt, every member plus the fastest and the smoothest" in text
+    assert COMPARISON in text
+    for row in ("hypervolume (s*rad/s^3)", "SP, normalised", "Delta, normalised"):
+        assert row in text.split(COMPARISON, 1)[1], row
+    assert re.search(r"refinement: accepted \d+ of \d+ solves \(20 members, 2 anchors", text)
+    swarm_time, hybrid_time = _minimum_times(text)
+    assert hybrid_time <= swarm_time
+
+
+def test_paper_obstacle_free_refines_selected_member(tmp_path, capsys):
+    script = _load_script("paper_obstacle_free")
+    argv = ["--out", str(tmp_path), "--swarm", "10", "--iterations", "2", "--repository", "10"]
+    assert script.main([*argv, "--refine", "selected"]) == 0
+    text = capsys.readouterr().out
+    assert "refinement: Ipopt, the selected member only" in text
+    assert re.search(r"refinement: accepted [01] of 1 solve \(1 member\)", text)
+    swarm_time, hybrid_time = _minimum_times(text)
+    assert hybrid_time <= swarm_time
+    assert (tmp_path / REFINED_FIGURE).read_bytes()[:8] == PNG_SIGNATURE
 
 
 def test_paper_obstacle_free_quiet_plain_cmopso(tmp_path, capsys):
     script = _load_script("paper_obstacle_free")
     argv = ["--out", str(tmp_path), "--swarm", "10", "--iterations", "2", "--repository", "10"]
-    script.main([*argv, "--quiet", "--no-time-scaling"])
+    script.main([*argv, "--quiet", "--no-time-scaling", "--refine", "none"])
     assert capsys.readouterr().out == ""
     assert all((tmp_path / name).is_file() for name in FIGURES)
+    assert not (tmp_path / REFINED_FIGURE).exists(), "no refinement, no refined front"
+    with pytest.raises(SystemExit):
+        script.main([*argv, "--refine", "some"])
+
+
+def test_refined_fronts_figure_draws_both_fronts(refined):
+    script = _load_script("paper_obstacle_free")
+    fig = script._refined_fronts(refined)
+    (main,) = _lines(fig, "front")  # every member is feasible
+    F = refined.front.objectives[refined.front.violation == 0]
+    np.testing.assert_array_equal(main.get_xdata(), F[:, 0])
+    assert main.get_label().startswith("hybrid front, refined")
+    (swarm,) = _lines(fig, "extra-front")
+    G = refined.swarm_front.objectives[refined.swarm_front.violation == 0]
+    np.testing.assert_array_equal(np.sort(swarm.get_xdata()), np.sort(G[:, 0]))
+    assert swarm.get_label() == "swarm front (before refinement)"
+    assert "refinement" in fig.axes[0].get_title()
+
+
+# ---------------------------------------------------------------------------- reproduce helpers
+
+
+def _cells(text: str, label: str) -> list[str]:
+    (line,) = [ln for ln in text.splitlines() if ln.strip().startswith(label)]
+    return line.strip()[len(label) :].split()
+
+
+def test_refinement_table_shows_both_fronts(refined):
+    text = refinement_table(refined)
+    assert text.splitlines()[0].split() == ["quantity", "swarm", "hybrid", "(refined)", "change"]
+    # Independent of the metrics: minima and sizes straight from the two fronts.
+    for front, column in ((refined.swarm_front, 0), (refined.front, 1)):
+        ok = front.violation == 0
+        cells = _cells(text, "minimum time T (s)")
+        assert float(cells[column]) == pytest.approx(front.objectives[ok, 0].min(), abs=5e-5)
+        cells = _cells(text, "minimum jerk index S2 (deg/s^3)")
+        expected = np.rad2deg(front.objectives[ok, 1].min())
+        assert float(cells[column]) == pytest.approx(expected, abs=5e-4)
+        cells = _cells(text, "members on the front (feasible)")
+        assert cells[2 * column : 2 * column + 2] == [f"{len(front)}", f"({ok.sum()})"]
+    before, after = (float(c) for c in _cells(text, "hypervolume (s*rad/s^3)")[:2])
+    assert float(_cells(text, "hypervolume (s*rad/s^3)")[2]) == pytest.approx(
+        after - before, abs=1e-4
+    )
+    with pytest.raises(InvalidInput, match="refine='selected' or 'all'"):
+        refinement_table(dataclasses.replace(refined, swarm_metrics=None))
+
+
+def test_refinement_summary_counts_solves_and_reasons(refined):
+    records = list(refined.refinements)
+    members = sum(r.budget in ("time", "jerk") for r in records)
+    kept = [
+        dataclasses.replace(records[0], accepted=False, message=m)
+        for m in (
+            "kept the member: the result is infeasible; failed after 10 rounds (cv = 1.06)",
+            "kept the member: the result is infeasible; failed after 10 rounds (cv = 2.5)",
+            "no fastest anchor: Ipopt failed (Restoration_Failed) in round 2",
+            "kept the member: it does not dominate ((S1, S2) = (9.5, 0.9) vs (9.4, 0.9)); Ipopt",
+        )
+    ]
+    line = refinement_summary([*records, *kept], 1.5)
+    assert "\n" not in line
+    accepted = sum(r.accepted for r in records)
+    n = len(records) + len(kept)
+    assert line.startswith(f"accepted {accepted} of {n} solves ({members + len(kept)} members")
+    assert "1.500 s" in line
+    iterations = np.median([r.iterations for r in [*records, *kept]])
+    assert f"median per solve {iterations:g} Ipopt iterations" in line
+    assert "2 x 'the result is infeasible; failed after N rounds'" in line
+    assert "1 x 'no fastest anchor: Ipopt failed (Restoration_Failed) in round N'" in line
+    assert "1 x 'it does not dominate; Ipopt'" in line
+    assert refinement_summary([], 0.0) == "no solve (0.000 s)"
+
+
+def test_add_run_options_refine_default():
+    for default in ("none", "selected", "all"):
+        parser = argparse.ArgumentParser()
+        add_run_options(parser, refine_default=default, refine_note="; slow")
+        assert parser.parse_args(["--out", "x"]).refine == default
+        assert parser.parse_args(["--out", "x", "--refine", "all"]).refine == "all"
+        assert "; slow" in parser.format_help()
+    with pytest.raises(InvalidInput, match="refine_default"):
+        add_run_options(argparse.ArgumentParser(), refine_default="some")
+    assert refinement_setting("none").startswith("refinement: off")
+    with pytest.raises(InvalidInput, match="refine"):
+        refinement_setting("some")
 
 
 def test_importing_plotting_does_not_import_matplotlib():

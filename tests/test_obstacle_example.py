@@ -8,6 +8,7 @@ kinematics and the collision checker), never of pixels or of numbers copied from
 from __future__ import annotations
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -78,8 +79,8 @@ def _artists(fig, gid: str, axis: int = 0) -> list:
 def test_paper_obstacles_runs_scene_a(tmp_path, capsys, script):
     out_dir = tmp_path / "figures"
     argv = ["--out", str(out_dir), "--swarm", "20", "--iterations", "5", "--repository", "20"]
-    assert script.main([*argv, "--scenes", "a"]) == 0
-    for kind in ("path3d", "xyz", "joints", "clearance"):
+    assert script.main([*argv, "--scenes", "a", "--refine", "selected"]) == 0
+    for kind in ("path3d", "xyz", "joints", "clearance", "fronts_refined"):
         data = (out_dir / f"scene_a_{kind}.png").read_bytes()
         assert len(data) > len(PNG_SIGNATURE)
         assert data[:8] == PNG_SIGNATURE, kind
@@ -100,10 +101,21 @@ def test_paper_obstacles_runs_scene_a(tmp_path, capsys, script):
         "run time (s)",
         "Cost of avoiding the obstacles",
         "The paper gives no numbers for case (a)",
+        "refinement: Ipopt, the selected member only (--refine selected",
+        "scene_a_fronts_refined.png",
     ):
         assert line in text, line
 
-    assert script.main([*argv, "--scenes", "a", "--quiet"]) == 0
+    # The swarm's front against the refined one: the selected member alone is refined.
+    comparison = text.split("Refinement of scene (a): the swarm's front and the hybrid", 1)[1]
+    for row in ("hypervolume (s*rad/s^3)", "SP, normalised", "Delta, normalised"):
+        assert row in comparison, row
+    found = re.search(r"^\s*minimum time T \(s\)\s+(\S+)\s+(\S+)\s", comparison, re.MULTILINE)
+    assert found and float(found[2]) <= float(found[1])
+    for run in ("with the obstacles", "obstacle-free run"):
+        assert re.search(rf"{run}: accepted [01] of 1 solve \(1 member\)", comparison), run
+
+    assert script.main([*argv, "--scenes", "a", "--quiet", "--refine", "none"]) == 0
     assert capsys.readouterr().out == ""
 
 
