@@ -74,18 +74,6 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _refined_fronts(result: hp.PlanResult):
-    """The refined front, with the swarm's (its feasible members) overlaid."""
-    swarm = result.swarm_front
-    return plotting.plot_front(
-        result.front,
-        result.selected,
-        reference=[(swarm.objectives[swarm.violation == 0], "swarm front (before refinement)")],
-        label="hybrid front, refined",
-        title="Pareto front before and after the Ipopt refinement",
-    )
-
-
 def _time_labels(n_via: int) -> list[str]:
     """Names of the n + 2 times t0, tv1, t1, ..., t_{n-2}, tv2, t_{n-1}."""
     real = [f"t{i}" for i in range(n_via)]
@@ -379,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
             (
                 "fronts_refined.png",
                 "front before and after refinement (not in the paper)",
-                lambda: _refined_fronts(result),
+                lambda: plotting.plot_refinement(result),
             )
         )
     written = []

@@ -408,7 +408,9 @@ def _figures(
             (
                 f"scene_{k}_fronts_refined.png",
                 f"front before and after refinement ({k}; not in the paper)",
-                lambda: _refined_fronts(result),
+                lambda: plotting.plot_refinement(
+                    result, "Pareto front with obstacles, before and after the Ipopt refinement"
+                ),
             )
         )
     written = []
@@ -417,18 +419,6 @@ def _figures(
         plotting.save_figure(make(), path)
         written.append((path, caption))
     return written
-
-
-def _refined_fronts(result: hp.PlanResult):
-    """The refined front with the swarm's (its feasible members) overlaid."""
-    swarm = result.swarm_front
-    return plotting.plot_front(
-        result.front,
-        result.selected,
-        reference=[(swarm.objectives[swarm.violation == 0], "swarm front (before refinement)")],
-        label="hybrid front, refined",
-        title="Pareto front with obstacles, before and after the Ipopt refinement",
-    )
 
 
 def main(argv: list[str] | None = None) -> int:

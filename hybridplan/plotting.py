@@ -203,6 +203,24 @@ def plot_front(
     return fig
 
 
+def plot_refinement(result: object, title: str | None = None) -> Figure:
+    """The refined front of a :class:`PlanResult` planned with refinement, the swarm's feasible
+    members overlaid (what the Ipopt stage changed)."""
+    swarm = getattr(result, "swarm_front", None)
+    if not isinstance(swarm, Front):
+        raise InvalidInput(
+            "expected a PlanResult planned with refine='selected' or 'all' (swarm_front set), "
+            f"got {type(result).__name__} without a swarm front"
+        )
+    return plot_front(
+        result.front,
+        result.selected,
+        reference=[(swarm.objectives[swarm.violation == 0], "swarm front (before refinement)")],
+        label="hybrid front, refined",
+        title=title or "Pareto front before and after the Ipopt refinement",
+    )
+
+
 def plot_membership(front: Front, selected: int | None = None) -> Figure:
     """Normalised fuzzy membership of eq. (19) per member (paper Fig. 5).
 

@@ -538,24 +538,9 @@ def _fill_gap(refiner: Refiner, X: np.ndarray) -> Refinement | None:
     duration = 0.5 * (F[i, 0] + F[i + 1, 0])
     h = X[keep[i]]
     sol = refiner.solve(_scaled_to(problem, h, duration), "jerk", float(duration))
-    after = problem.evaluate(sol.intervals[None])
-    accepted = bool(after.violation[0] == 0)
-    return Refinement(
-        intervals=sol.intervals if accepted else h,
-        before=F[i],
-        after=after.objectives[0] if accepted else F[i],
-        violation_before=0.0,
-        violation_after=float(after.violation[0]),
-        accepted=accepted,
-        budget="gap",
-        status=sol.status,
-        iterations=sol.iterations,
-        rounds=sol.rounds,
-        message=(
-            f"gap filler at T = {duration:.6g} s between members at {F[i, 0]:.6g} and "
-            f"{F[i + 1, 0]:.6g} s: {sol.message}"
-        ),
-        seconds=time.perf_counter() - start,
+    where = f"at T = {duration:.6g} s between members at {F[i, 0]:.6g} and {F[i + 1, 0]:.6g} s"
+    return _addition(
+        problem, h, F[i], 0.0, sol, "gap", f"gap filler {where}", f"no gap filler {where}", start
     )
 
 
@@ -565,21 +550,47 @@ def _anchor(refiner: Refiner, h: np.ndarray, minimise: Minimise) -> Refinement:
     problem = refiner.problem
     before = problem.evaluate(h[None])
     sol = refiner.solve(h, minimise)
+    goal = "fastest" if minimise == "time" else "smoothest"
+    return _addition(
+        problem,
+        h,
+        before.objectives[0],
+        float(before.violation[0]),
+        sol,
+        "none",
+        f"{goal} trajectory",
+        f"no {goal} anchor",
+        start,
+    )
+
+
+def _addition(
+    problem: TrajectoryProblem,
+    source: np.ndarray,
+    before: np.ndarray,
+    violation_before: float,
+    sol: Solution,
+    budget: str,
+    found: str,
+    missed: str,
+    start: float,
+) -> Refinement:
+    """The record of a solve that adds a member (an anchor or a gap filler) rather than
+    replacing one: accepted when the exact check passes; ``source`` the member it started from."""
     after = problem.evaluate(sol.intervals[None])
     ok = bool(after.violation[0] == 0)
-    goal = "fastest" if minimise == "time" else "smoothest"
     return Refinement(
-        intervals=sol.intervals if ok else h,
-        before=before.objectives[0],
-        after=after.objectives[0] if ok else before.objectives[0],
-        violation_before=float(before.violation[0]),
+        intervals=sol.intervals if ok else source,
+        before=before,
+        after=after.objectives[0] if ok else before,
+        violation_before=violation_before,
         violation_after=float(after.violation[0]),
         accepted=ok,
-        budget="none",
+        budget=budget,
         status=sol.status,
         iterations=sol.iterations,
         rounds=sol.rounds,
-        message=f"{goal} trajectory: {sol.message}" if ok else f"no {goal} anchor: {sol.message}",
+        message=f"{found if ok else missed}: {sol.message}",
         seconds=time.perf_counter() - start,
     )
 
