@@ -147,8 +147,7 @@ def test_paper_obstacle_free_quiet_plain_cmopso(tmp_path, capsys):
 
 
 def test_refined_fronts_figure_draws_both_fronts(refined):
-    script = _load_script("paper_obstacle_free")
-    fig = script._refined_fronts(refined)
+    fig = plotting.plot_refinement(refined)
     (main,) = _lines(fig, "front")  # every member is feasible
     F = refined.front.objectives[refined.front.violation == 0]
     np.testing.assert_array_equal(main.get_xdata(), F[:, 0])
@@ -158,6 +157,8 @@ def test_refined_fronts_figure_draws_both_fronts(refined):
     np.testing.assert_array_equal(np.sort(swarm.get_xdata()), np.sort(G[:, 0]))
     assert swarm.get_label() == "swarm front (before refinement)"
     assert "refinement" in fig.axes[0].get_title()
+    with pytest.raises(InvalidInput, match="swarm_front"):
+        plotting.plot_refinement(object())
 
 
 # ---------------------------------------------------------------------------- reproduce helpers
