@@ -112,7 +112,7 @@ class _LimitSet:
     joint: np.ndarray
     order: np.ndarray
     x: np.ndarray
-    h: np.ndarray  # the iterate they were found at
+    curvature: np.ndarray  # the x-derivative of the derivative's slope there (0 at a flat point)
 
 
 @dataclass(frozen=True)
@@ -230,6 +230,9 @@ class Refiner:
             stats = solver.stats()
             status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
             raw = np.asarray(sol["x"], dtype=float).ravel()
+            if not np.all(np.isfinite(raw)):
+                message = f"Ipopt returned no usable point ({status}) in round {round_}"
+                return Solution(candidate, False, status, iterations, round_, message)
             candidate = self._within_budget(raw, minimise, budget)
             found = problem.evaluate(candidate[None])
             if found.violation[0] == 0:
@@ -314,6 +317,10 @@ class Refiner:
                 slope = slope * x + slope_poly[..., k : k + 1]
             scale = np.abs(slope_poly).sum(axis=-1, keepdims=True)
             stationary = (np.abs(slope) <= 1e-8 * scale) | (x == 0.0) | (x == 1.0)
+            bend_poly = derivative_coeffs(local, order + 2)
+            bend = np.zeros(x.shape)
+            for k in range(bend_poly.shape[-1] - 1, -1, -1):
+                bend = bend * x + bend_poly[..., k : k + 1]
             same = np.abs(x[..., :, None] - x[..., None, :]) <= 1e-12
             repeat = np.any(np.tril(same, -1), axis=-1)
             s, j, k = np.nonzero((level >= _ACTIVATION) & stationary & ~repeat)
@@ -324,9 +331,9 @@ class Refiner:
             if order == 0:
                 drop |= (xs == 0.0) & (s >= 2) & (s <= self._n_spans - 2)
             ok = ~drop
-            found.append((s[ok], j[ok], np.full(int(ok.sum()), order), xs[ok]))
-        span, joint, order_, x = (np.concatenate(parts) for parts in zip(*found))
-        return _LimitSet(span, joint, order_, x, h)
+            found.append((s[ok], j[ok], np.full(int(ok.sum()), order), xs[ok], bend[s, j, k][ok]))
+        span, joint, order_, x, curvature = (np.concatenate(parts) for parts in zip(*found))
+        return _LimitSet(span, joint, order_, x, curvature)
 
     def _distance_set(
         self, h: np.ndarray, target: float, previous: _DistanceSet | None
@@ -377,7 +384,8 @@ class Refiner:
         point of ``p`` for the intervals ``h`` Ipopt tries: equal to ``x0`` at the current
         iterate, it follows the peak as ``h`` moves (exactly for the jerk, a quadratic), which
         makes the constraint the peak itself to second order instead of the value at a fixed
-        point; the exchange rounds then converge quadratically. Span ends stay fixed.
+        point (with a fixed point the rounds converged linearly, ~30x per round; with the step
+        every member of the paper benchmark needs one round). Span ends stay fixed.
         """
         problem = self.problem
         K, S = limits.span.size, self._n_spans
@@ -405,11 +413,8 @@ class Refiner:
             return out
 
         x0 = ca.DM(limits.x)
-        curvature = np.asarray(
-            ca.evalf(ca.substitute(derivative(2, x0), self._h, ca.DM(limits.h)))
-        ).ravel()
         # Newton only at interior points with a usable curvature (not at an inflection).
-        interior = (limits.x > 0.0) & (limits.x < 1.0) & (np.abs(curvature) > 1e-12)
+        interior = (limits.x > 0.0) & (limits.x < 1.0) & (np.abs(limits.curvature) > 1e-12)
         step = derivative(1, x0) / ca.if_else(ca.DM(interior), derivative(2, x0), 1.0)
         x = x0 - step * ca.DM(interior.astype(float))
         values = derivative(0, x)
