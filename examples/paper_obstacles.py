@@ -22,6 +22,7 @@ plotted, for comparison with the paper.
 from __future__ import annotations
 
 import argparse
+import sys
 import textwrap
 from dataclasses import dataclass
 from pathlib import Path
@@ -421,6 +422,22 @@ def _figures(
     return written
 
 
+def _progress(scene: str):
+    """A refinement callback printing a line to stderr every 10 solves (a second each here)."""
+    done = []
+
+    def report(record) -> None:
+        done.append(record.accepted)
+        if len(done) % 10 == 0:
+            print(
+                f"scene ({scene}): {len(done)} refinement solves, {sum(done)} accepted",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    return report
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -453,7 +470,13 @@ def main(argv: list[str] | None = None) -> int:
         free = free_runs[scene.new_end]
         check = _verify(robot, links, scene, via, free.trajectory)
         result = hp.plan(
-            via, scene.obstacles, limits=limits, robot=robot, config=config, links=links
+            via,
+            scene.obstacles,
+            limits=limits,
+            robot=robot,
+            config=config,
+            links=links,
+            refine_callback=None if args.quiet else _progress(key),
         )
         ok &= result.success
         lines += [*_report(scene, result, free, check), ""]

@@ -202,8 +202,8 @@ class RefineConfig:
         jerk (``S2 <= J_m``).
     anchors : bool
         With ``members="all"``, also solve for the fastest trajectory (from the fastest member)
-        and for the smoothest one (from the slowest) and add both to the front: the two ends no
-        epsilon-constraint of an existing member can reach.
+        and for the smoothest one (from the smoothest member) and add both to the front: the two
+        ends no epsilon-constraint of an existing member can reach.
     fill_gaps : int
         With ``members="all"``, after the members and anchors: this many extra solves, each at
         the middle duration of the front's widest gap (by the area it leaves uncovered, the

@@ -15,7 +15,7 @@ from .errors import InvalidInput
 from .geometry import LinkBox, as_obstacles, puma560_link_boxes
 from .pareto import fuzzy_select, hypervolume_2d, nondominated_mask, spacing, spread
 from .problem import TrajectoryProblem
-from .refine import Refiner, refine_front
+from .refine import Refinement, Refiner, refine_front
 from .result import Front, Metrics, PlanResult
 from .robot import Robot, puma560
 
@@ -30,6 +30,7 @@ def plan(
     boundary: BoundaryConditions | None = None,
     callback: Callable[[cmopso.IterationInfo], None] | None = None,
     links: tuple[LinkBox, ...] | None = None,
+    refine_callback: Callable[[Refinement], None] | None = None,
 ) -> PlanResult:
     """Plan a time-jerk Pareto front through joint-space via-points and select one trajectory.
 
@@ -54,11 +55,16 @@ def plan(
         Called with a :class:`hybridplan.cmopso.IterationInfo` after every swarm iteration.
     links : tuple of LinkBox, optional
         Boxes enclosing the robot's links; defaults to the PUMA560's.
+    refine_callback : callable, optional
+        With refinement on, called with each :class:`hybridplan.refine.Refinement` as its solve
+        ends (progress on long runs: with obstacles a solve takes about a second).
 
     Returns
     -------
     PlanResult
-        ``success`` is false, with a message, when no member satisfies every limit.
+        ``success`` is false, with a message, when no member satisfies every limit. With
+        ``config.refine`` on, ``front`` and ``metrics`` are those after the refinement,
+        ``swarm_front``/``swarm_metrics`` those before, and ``refinements`` records every solve.
     """
     start = time.perf_counter()
     config = PlannerConfig() if config is None else config
@@ -116,7 +122,7 @@ def plan(
         swarm_front, swarm_metrics = front, metrics
         refiner = Refiner(problem, config.refinement)
         X, records = refine_front(
-            refiner, front.intervals, front.objectives, front.violation, selected
+            refiner, front.intervals, front.objectives, front.violation, selected, refine_callback
         )
         refined = time.perf_counter()
         # Filtered again, measured again and selected again: refined members can dominate

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -487,7 +488,12 @@ class _Solver:
 
 
 def refine_front(
-    refiner: Refiner, X: np.ndarray, F: np.ndarray, CV: np.ndarray, selected: int
+    refiner: Refiner,
+    X: np.ndarray,
+    F: np.ndarray,
+    CV: np.ndarray,
+    selected: int,
+    callback: Callable[[Refinement], None] | None = None,
 ) -> tuple[np.ndarray, tuple[Refinement, ...]]:
     """Refine the members of a front ``X`` ``(m, n_h)`` (objectives ``F``, violations ``CV``)
     as ``refiner.config`` says: every member or only ``selected``, plus the two anchors.
@@ -495,23 +501,29 @@ def refine_front(
     Returns the new member set (refined members in place of their originals, then the anchors
     and the gap fillers of ``config.fill_gaps``) and one :class:`Refinement` per solve in that
     order (anchors with ``budget == "none"``, gap fillers with ``budget == "gap"``, whose
-    ``before`` is the left neighbour of the gap).
+    ``before`` is the left neighbour of the gap). ``callback`` gets each record as it is made.
     """
     config = refiner.config
     chosen = range(X.shape[0]) if config.members == "all" else [selected]
     out = X.copy()
-    records = []
+    records: list[Refinement] = []
+
+    def note(record: Refinement) -> None:
+        records.append(record)
+        if callback is not None:
+            callback(record)
+
     for i in chosen:
         record = refiner.refine(X[i])
         out[i] = record.intervals
-        records.append(record)
+        note(record)
     feasible = np.flatnonzero(CV == 0)
     if config.members == "all" and config.anchors and feasible.size:
         fastest = feasible[np.argmin(F[feasible, 0])]
         smoothest = feasible[np.argmin(F[feasible, 1])]
         for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
             record = _anchor(refiner, X[index], minimise)
-            records.append(record)
+            note(record)
             if record.accepted:
                 out = np.vstack([out, record.intervals])
     if config.members == "all":
@@ -519,7 +531,7 @@ def refine_front(
             record = _fill_gap(refiner, out)
             if record is None:
                 break
-            records.append(record)
+            note(record)
             if record.accepted:
                 out = np.vstack([out, record.intervals])
     return out, tuple(records)

@@ -441,7 +441,9 @@ def test_refine_all_is_deterministic(hybrid):
 def test_refine_members_without_anchors_or_gaps_is_one_solve_per_member(swarm):
     refine = RefineConfig(members="all", budget="jerk", anchors=False, fill_gaps=0)
     config = hp.PlannerConfig(swarm=SMALL, interval_bounds=BOUNDS, seed=SEED, refine=refine)
-    result = hp.plan(VIA, limits=LIMITS, config=config)
+    seen = []
+    result = hp.plan(VIA, limits=LIMITS, config=config, refine_callback=seen.append)
+    assert seen == list(result.refinements)  # progress: every record, in order, as it ends
     assert len(result.refinements) == len(swarm.front)
     assert all(r.budget == "jerk" for r in result.refinements)
     for f in swarm.front.objectives:
