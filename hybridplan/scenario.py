@@ -15,6 +15,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from os import PathLike
 from pathlib import Path
@@ -26,11 +27,13 @@ from .config import Limits, PlannerConfig, RefineConfig, SwarmConfig
 from .errors import InvalidInput
 from .geometry import Box, Capsule, Cylinder, LinkBox, Sphere, puma560_link_boxes
 from .robot import Robot, puma560
+from .urdf import ur5, urdf_link_boxes
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario"]
 
 UNITS = ("deg", "rad")
-MODELS = {"puma560": puma560}
+# Built-in models: the robot and the boxes enclosing its moving links.
+MODELS = {"puma560": lambda: (puma560(), puma560_link_boxes()), "ur5": ur5}
 REFINE_MODES = ("none", "selected", "all")
 _SECTIONS = ("scenario", "robot", "via", "limits", "planner", "obstacles", "links")
 _REQUIRED_SECTIONS = ("scenario", "robot", "via", "limits")
@@ -133,7 +136,7 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
     units = p.choice("scenario.units", head["units"], UNITS)
     default_name = source.stem if source is not None else "scenario"
     name = p.string("scenario.name", head.get("name", default_name))
-    robot = p.robot(top["robot"])
+    robot, default_links = p.robot(top["robot"])
     # deg -> rad for revolute joints only: a prismatic joint's positions are metres in any file.
     scale = np.array(
         [
@@ -147,15 +150,15 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
     obstacles = p.obstacles(top.get("obstacles", []))
     if "links" in top:
         links = p.links(top["links"], robot)
-    elif top["robot"].get("model") == "puma560":  # not a URDF robot that happens to share the name
-        links = puma560_link_boxes()
+    elif default_links is not None and ("model" in top["robot"] or obstacles):
+        links = default_links()  # a URDF's meshes are read only when obstacles need them
     else:
         links = None
     if obstacles and links is None:
         raise p.error(
             "links",
             f"the robot {robot.name!r} has no default link boxes; obstacles need [[links]] "
-            "(name, joint, half_extents, placement_xyz, placement_rpy)",
+            "(name, joint, half_extents, placement_xyz, placement_rpy) or robot.collision = true",
         )
     return Scenario(
         name=name,
@@ -310,15 +313,18 @@ class _Parser:
 
     # --- sections --------------------------------------------------------------------------
 
-    def robot(self, value: object) -> Robot:
-        t = self.table("robot", value, ("model", "urdf", "package_dirs", "name"))
+    def robot(self, value: object) -> tuple[Robot, Callable[[], tuple[LinkBox, ...]] | None]:
+        """The robot, and how to make its default link boxes (``None``: it has none)."""
+        t = self.table("robot", value, ("model", "urdf", "package_dirs", "name", "collision"))
         if ("model" in t) == ("urdf" in t):
             raise self.error("robot", "expected exactly one of 'model' or 'urdf'")
         if "model" in t:
-            for k in ("package_dirs", "name"):
+            for k in ("package_dirs", "name", "collision"):
                 if k in t:
                     raise self.error(f"robot.{k}", "only allowed with 'urdf'")
-            return MODELS[self.choice("robot.model", t["model"], tuple(MODELS))]()
+            make = MODELS[self.choice("robot.model", t["model"], tuple(MODELS))]
+            robot, links = self.build("robot.model", make)
+            return robot, lambda: links
         urdf = self.path("robot.urdf", t["urdf"])
         if not urdf.is_file():
             raise self.error("robot.urdf", f"file not found: {urdf}")
@@ -327,7 +333,15 @@ class _Parser:
             raise self.error("robot.package_dirs", f"expected an array, found {_describe(dirs)}")
         packages = [self.path(f"robot.package_dirs[{i}]", d) for i, d in enumerate(dirs)]
         name = self.string("robot.name", t["name"]) if "name" in t else None
-        return self.build("robot.urdf", Robot.from_urdf, urdf, packages, name)
+        robot = self.build("robot.urdf", Robot.from_urdf, urdf, packages, name)
+        collision = t.get("collision", True)
+        if not isinstance(collision, bool):
+            raise self.error(
+                "robot.collision", f"expected true or false, found {_describe(collision)}"
+            )
+        if not collision:
+            return robot, None
+        return robot, lambda: self.build("robot.urdf", urdf_link_boxes, robot, urdf, packages)
 
     def limits(self, value: object, robot: Robot, scale: np.ndarray) -> Limits:
         dof = robot.dof

@@ -344,8 +344,8 @@ BAD = {
         r"bad\.toml: planner: interval_bounds must satisfy 0 < low < high",
     ),
     "unknown robot": (
-        ('model = "puma560"', 'model = "ur5"'),
-        r"bad\.toml: robot\.model: expected one of 'puma560', found string 'ur5'",
+        ('model = "puma560"', 'model = "kuka"'),
+        r"bad\.toml: robot\.model: expected one of 'puma560', 'ur5', found string 'kuka'",
     ),
     "missing urdf": (
         ('model = "puma560"', 'urdf = "nowhere.urdf"'),
@@ -418,10 +418,17 @@ def test_urdf_robot_with_obstacles_needs_links(tmp_path):
     (tmp_path / "robots").mkdir()
     (tmp_path / "robots" / "planar2.urdf").write_text(URDF)
     text = URDF_SCENARIO.split("[[links]]")[0]
+    # By default the link boxes come from the URDF's collision elements: this one has none.
+    with pytest.raises(
+        ScenarioError, match=r"bad\.toml: robot\.urdf: .*has no collision element on a moving"
+    ):
+        load_scenario(write(tmp_path, text))
+    without = text.replace("[robot]\n", "[robot]\ncollision = false\n")
+    assert without != text
     with pytest.raises(
         ScenarioError, match=r"bad\.toml: links: the robot 'planar2' has no default"
     ):
-        load_scenario(write(tmp_path, text))
+        load_scenario(write(tmp_path, without))
     bad_joint = URDF_SCENARIO.replace('joint = "shoulder"', 'joint = "hip"')
     with pytest.raises(
         ScenarioError, match=r"bad\.toml: links\[0\]\.joint: expected a joint index"

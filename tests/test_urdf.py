@@ -1,0 +1,133 @@
+"""URDF robots: link boxes from the collision elements, the UR5, a scenario planned end to end."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import hybridplan as hp
+from hybridplan.collision import CollisionChecker
+from hybridplan.errors import InvalidInput
+from hybridplan.scenario import load_scenario
+from hybridplan.urdf import enclosing_box, ur5, urdf_link_boxes
+
+SCENARIO = "examples/scenarios/ur5_obstacles.toml"
+
+URDF = """<?xml version="1.0"?>
+<robot name="prims">
+  <link name="base"/>
+  <link name="a">
+    <collision><origin xyz="0.1 0 0" rpy="0 1.5707963 0"/>
+      <geometry><cylinder radius="0.03" length="0.2"/></geometry></collision>
+  </link>
+  <link name="b">
+    <collision><origin xyz="0.05 0.02 0" rpy="0.3 0 0.2"/>
+      <geometry><box size="0.1 0.04 0.02"/></geometry></collision>
+    <collision><origin xyz="0.12 0 0"/><geometry><sphere radius="0.025"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0.2 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+def inside(points: np.ndarray, box: hp.LinkBox, tol: float = 1e-9) -> bool:
+    local = (points - box.placement[:3, 3]) @ box.placement[:3, :3]
+    return bool(np.all(np.abs(local) <= box.half_extents + tol))
+
+
+def test_enclosing_box_contains_its_points_and_beats_the_aligned_box():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        R = pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3))
+        points = (rng.uniform(-1, 1, (200, 3)) * [0.3, 0.05, 0.02]) @ R.T + rng.normal(0, 1, 3)
+        half, pose = enclosing_box(points)
+        box = hp.LinkBox("b", 0, half, pose)
+        assert inside(points, box)
+        aligned = 0.5 * np.ptp(points, axis=0)
+        assert np.prod(half) <= np.prod(aligned) * (1 + 1e-12)
+        np.testing.assert_allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3), atol=1e-12)
+    with pytest.raises(InvalidInput, match="shape"):
+        enclosing_box(np.zeros((0, 3)))
+
+
+def test_primitive_collision_elements_are_enclosed(tmp_path):
+    path = tmp_path / "prims.urdf"
+    path.write_text(URDF)
+    robot = hp.Robot.from_urdf(path)
+    boxes = urdf_link_boxes(robot, path)
+    assert [b.joint for b in boxes] == [0, 1, 1]
+    # Surface points of each element, computed here from the URDF's numbers, in joint frames.
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(2000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    angle = rng.uniform(0, 2 * np.pi, 2000)
+    along = rng.uniform(-0.1, 0.1, 2000)
+    cylinder = np.stack([0.03 * np.cos(angle), 0.03 * np.sin(angle), along], axis=1)
+    R = pin.rpy.rpyToMatrix(0, 1.5707963, 0)
+    assert inside(cylinder @ R.T + [0.1, 0, 0], boxes[0])
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    box_points = corners * [0.05, 0.02, 0.01] @ pin.rpy.rpyToMatrix(0.3, 0, 0.2).T
+    assert inside(box_points + [0.05, 0.02, 0], boxes[1])
+    assert inside(0.025 * u + [0.12, 0, 0], boxes[2])
+    # Tight: a box is no larger than its element's own bounding box in any direction.
+    assert np.all(boxes[2].half_extents <= 0.025 + 1e-9)
+
+
+def test_ur5_link_boxes_enclose_every_collision_mesh_vertex():
+    robot, boxes = ur5()
+    assert robot.dof == 6 and robot.name == "ur5"
+    from hybridplan.urdf import _UR5, _example_robot_data
+
+    share = _example_robot_data()
+    geometry = pin.buildGeomFromUrdf(
+        robot.model, str(share / _UR5), pin.GeometryType.COLLISION, package_dirs=[str(share)]
+    )
+    moving = [g for g in geometry.geometryObjects if g.parentJoint > 0]
+    assert len(moving) == len(boxes)
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    for element, box in zip(moving, boxes):
+        shape = element.geometry
+        if isinstance(shape, coal.Box):  # the UR5's ee_link is a small box
+            vertices = corners * np.asarray(shape.halfSide)
+        else:
+            vertices = np.asarray(shape.vertices()) * element.meshScale
+        M = element.placement.homogeneous
+        assert inside(vertices @ M[:3, :3].T + M[:3, 3], box, tol=1e-7), box.name
+
+
+def test_ur5_scenario_plans_end_to_end_with_certified_clearance():
+    scenario = load_scenario(SCENARIO)
+    assert scenario.robot.name == "ur5" and scenario.obstacles
+    checker = CollisionChecker(scenario.robot, scenario.obstacles, scenario.links)
+    assert np.all(checker.distances(scenario.via).distance > 0)  # the scene is plannable
+    config = hp.PlannerConfig(
+        swarm=hp.SwarmConfig(size=20, iterations=8, repository=20),
+        interval_bounds=scenario.config.interval_bounds,
+        refine="none",
+    )
+    free = hp.plan(scenario.via, limits=scenario.limits, robot=scenario.robot, config=config)
+    t = np.linspace(0, free.trajectory.duration, 1500)
+    assert checker.distances(free.trajectory(t)).distance.min() < 0  # the obstacles matter
+    result = hp.plan(
+        scenario.via,
+        scenario.obstacles,
+        limits=scenario.limits,
+        robot=scenario.robot,
+        config=config,
+        links=scenario.links,
+    )
+    assert result.success
+    ok = np.flatnonzero(result.front.violation == 0)
+    assert ok.size
+    problem = hp.TrajectoryProblem(scenario.via, scenario.limits, config.interval_bounds)
+    for i in ok[:: max(ok.size // 4, 1)]:
+        spline = problem.spline(result.front.intervals[i])
+        t = np.linspace(0, spline.duration, 3000)
+        dense = checker.distances(spline(t)).distance.min()
+        assert dense >= result.front.clearance[i] - 1e-12 >= -1e-12
