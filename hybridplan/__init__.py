@@ -14,6 +14,7 @@ from .problem import TrajectoryProblem
 from .refine import ReferenceFront, Refinement, Refiner, reference_front
 from .result import Evaluation, Front, History, Metrics, PlanResult
 from .robot import Robot, puma560
+from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from .spline import TrajectorySamples, ViaPointSpline
 
 __version__ = "0.1.0"
@@ -44,10 +45,14 @@ __all__ = [
     "Refinement",
     "Refiner",
     "Robot",
+    "Scenario",
+    "ScenarioError",
     "SwarmConfig",
     "TrajectoryProblem",
     "TrajectorySamples",
     "ViaPointSpline",
+    "load_scenario",
+    "parse_scenario",
     "plan",
     "puma560",
     "reference_front",
