@@ -4,7 +4,8 @@
     hybridplan demo --out DIR [--seed N] [--no-refine] [--rate HZ] [--quiet]
 
 Writes ``result.json`` (the front, the selection, metrics, timings, solver statuses, versions),
-``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the scenario's angle units)
+``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the scenario's angle units;
+radians for an arm with a prismatic joint)
 and PNG plots (the front, the joints with their limits, the clearance with obstacles). Exit
 code 0 on success, 1 when no feasible trajectory exists, 2 for an invalid scenario or option,
 each failure with a one-line reason on stderr.
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -23,8 +25,7 @@ from tqdm import tqdm
 from . import export, paper, plotting
 from .collision import CollisionChecker
 from .config import PlannerConfig
-from .errors import HybridplanError, InvalidInput
-from .geometry import puma560_link_boxes
+from .errors import HybridplanError, InvalidInput, NotSupportedYet
 from .planner import plan
 from .refine import Refinement
 from .result import PlanResult
@@ -33,9 +34,12 @@ from .scenario import Scenario, load_scenario
 
 
 def _rate(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be a positive rate in Hz, got {text}")
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive, finite rate in Hz, got {text!r}")
     return value
 
 
@@ -109,14 +113,12 @@ class _Progress:
             self._refine.close()
 
 
-def _links(scenario: Scenario) -> tuple | None:
-    if scenario.links is not None:
-        return scenario.links
-    return puma560_link_boxes() if scenario.robot.name == "puma560" else None
+def _has_prismatic(scenario: Scenario) -> bool:
+    model = scenario.robot.model
+    return any(model.joints[j].shortname()[-2] == "P" for j in range(1, model.njoints))
 
 
-def _figures(scenario: Scenario, result: PlanResult, out: Path) -> list[Path]:
-    deg = scenario.units == "deg"
+def _figures(scenario: Scenario, result: PlanResult, out: Path, deg: bool) -> list[Path]:
     items: list[tuple[str, Callable[[], object]]] = [
         (
             "front.png",
@@ -133,8 +135,9 @@ def _figures(scenario: Scenario, result: PlanResult, out: Path) -> list[Path]:
         checker = CollisionChecker(
             scenario.robot,
             scenario.obstacles,
-            _links(scenario),
+            scenario.links,
             scenario.config.collision_resolution,
+            scenario.config.self_collision,
         )
         items.append(
             (
@@ -176,7 +179,7 @@ def run(
             limits=scenario.limits,
             robot=scenario.robot,
             config=config,
-            links=_links(scenario),
+            links=scenario.links,
             callback=progress.swarm,
             refine_callback=progress.refined,
         )
@@ -184,10 +187,12 @@ def run(
         progress.close()
     out.mkdir(parents=True, exist_ok=True)
     names = scenario.joint_names
+    # A prismatic joint's positions are metres in any file: degrees only for all-revolute arms.
+    units = scenario.units if not _has_prismatic(scenario) else "rad"
     written = [
         export.write_result_json(out / "result.json", result, names),
-        export.write_csv(out / "trajectory.csv", result.trajectory, rate, scenario.units, names),
-        *_figures(scenario, result, out),
+        export.write_csv(out / "trajectory.csv", result.trajectory, rate, units, names),
+        *_figures(scenario, result, out, units == "deg"),
     ]
     if not result.success:
         print(f"hybridplan: {scenario.name}: {result.message}", file=sys.stderr)
@@ -210,7 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         scenario = demo_scenario() if args.command == "demo" else load_scenario(args.scene)
         return run(scenario, args.out, args.seed, not args.no_refine, args.rate, args.quiet)
-    except (InvalidInput, OSError) as error:
+    except (InvalidInput, NotSupportedYet, OSError) as error:
         print(f"hybridplan: {error}", file=sys.stderr)
         return 2
     except HybridplanError as error:

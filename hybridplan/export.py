@@ -34,6 +34,7 @@ __all__ = [
     "joint_trajectory",
     "result_dict",
     "samples_table",
+    "versions",
     "write_csv",
     "write_result_json",
 ]

@@ -48,6 +48,7 @@ __all__ = [
     "plot_joints",
     "plot_membership",
     "plot_path_3d",
+    "plot_refinement",
     "plot_relative_gaps",
     "save_figure",
 ]

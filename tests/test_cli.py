@@ -1,0 +1,364 @@
+"""The ``hybridplan`` command end to end, on scenario files with a tiny swarm.
+
+Most runs call :func:`hybridplan.cli.main` in-process; one goes through ``python -m
+hybridplan.cli`` and one through the installed console script. The outputs are checked against
+independent computations: the CSV against the spline rebuilt from result.json (and against a
+re-plan through the API), its grid against the rate, PNGs by their signature.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridplan as hp
+from hybridplan import paper
+from hybridplan.cli import main
+from hybridplan.scenario import load_scenario
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+RATE = 100.0  # Hz: a coarse grid keeps the CSV small
+OUTPUTS = ("result.json", "trajectory.csv", "front.png", "joints.png")
+
+VIA_DEG = [
+    [-10, 20, 15, 150, 30, 120],
+    [60, 50, 100, 100, 110, 60],
+    [20, 120, -10, 40, 90, 100],
+    [55, 35, 30, 10, 70, 25],
+]
+LIMITS_DEG = {
+    "velocity": [100, 95, 100, 150, 130, 110],
+    "acceleration": [60, 60, 75, 70, 90, 80],
+    "jerk": [60, 66, 85, 70, 75, 70],
+    "position": [180] * 6,
+}
+
+
+def _toml_list(values) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
+def scenario_text(
+    name: str,
+    units: str = "deg",
+    refine: str = "none",
+    interval_bounds: tuple[float, float] = (0.05, 5.0),
+    sphere: bool = False,
+) -> str:
+    """A scenario file following docs/scenarios.md: the paper's via-points and limits (in
+    ``units``), a swarm of 10 for 3 iterations, optionally scene (a)'s sphere."""
+    convert = np.deg2rad if units == "rad" else np.asarray
+    lines = [
+        "[scenario]",
+        f'name = "{name}"',
+        f'units = "{units}"',
+        "",
+        "[robot]",
+        'model = "puma560"',
+        "",
+    ]
+    for q in VIA_DEG:
+        lines += ["[[via]]", f"q = {_toml_list(convert(q))}"]
+    lines += ["", "[limits]"]
+    lines += [f"{key} = {_toml_list(convert(v))}" for key, v in LIMITS_DEG.items()]
+    lines += [
+        "",
+        "[planner]",
+        "seed = 0",
+        f"interval_bounds = {_toml_list(interval_bounds)}",
+        f'refine = "{refine}"',
+        "",
+        "[planner.swarm]",
+        "size = 10",
+        "iterations = 3",
+        "repository = 10",
+    ]
+    if sphere:  # scene (a), examples/scenarios/scene_a.toml
+        lines += [
+            "",
+            "[[obstacles]]",
+            'shape = "sphere"',
+            "radius = 0.06",
+            "center = [-0.226, -0.362, -0.019]",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+@dataclass
+class Run:
+    code: int
+    out: Path
+    stdout: str
+    stderr: str
+
+    def result(self) -> dict:
+        return json.loads((self.out / "result.json").read_text())
+
+
+def run_main(*args: str) -> Run:
+    """``main(args)`` with stdout and stderr captured (not terminals, so tqdm stays quiet)."""
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(list(args))
+    out = Path(args[args.index("--out") + 1])
+    return Run(code, out, stdout.getvalue(), stderr.getvalue())
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("scenes")
+    texts = {
+        "deg": scenario_text("small_deg", refine="selected"),
+        "rad": scenario_text("small_rad", units="rad"),
+        "none": scenario_text("small_none"),
+        "sphere": scenario_text("small_sphere", sphere=True),
+        # Every interval at most 0.1 s: four via-points tens of degrees apart cannot be reached
+        # within Table IV's limits in under 0.5 s, whatever the swarm does.
+        "infeasible": scenario_text("too_fast", interval_bounds=(0.05, 0.1)),
+    }
+    paths = {}
+    for key, text in texts.items():
+        paths[key] = root / f"{key}.toml"
+        paths[key].write_text(text)
+    return paths
+
+
+@pytest.fixture(scope="module")
+def planned(scenes, tmp_path_factory) -> Run:
+    """The degree scenario with refinement of the selected member, default options."""
+    out = tmp_path_factory.mktemp("planned") / "out"
+    return run_main("plan", str(scenes["deg"]), "--out", str(out), "--rate", str(RATE))
+
+
+def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    with path.open(newline="") as f:
+        header = next(csv.reader(f))
+    return header, np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+def expected_times(duration: float, rate: float) -> np.ndarray:
+    """Every ``k / rate`` up to ``duration``, then ``duration`` itself if it is off the grid."""
+    steps = math.floor(duration * rate + 1e-9)
+    t = np.arange(steps + 1) / rate
+    return t if duration - t[-1] <= 1e-9 * max(1.0, duration) else np.append(t, duration)
+
+
+def spline_from_json(data: dict) -> hp.ViaPointSpline:
+    traj = data["trajectory"]
+    return hp.ViaPointSpline(traj["via"], traj["intervals"], traj["mode"])
+
+
+def assert_png(path: Path) -> None:
+    assert path.read_bytes()[:8] == PNG_SIGNATURE, path
+
+
+# --- a successful plan ---------------------------------------------------------------------
+
+
+def test_plan_writes_the_outputs(planned):
+    assert planned.code == 0, planned.stderr
+    assert planned.stderr == ""
+    for name in OUTPUTS:
+        assert (planned.out / name).is_file(), name
+    assert not (planned.out / "clearance.png").exists()  # no obstacles
+    for name in ("front.png", "joints.png"):
+        assert_png(planned.out / name)
+    data = planned.result()
+    for key in ("selected", "front", "metrics", "versions"):
+        assert key in data
+    assert data["success"] is True
+    assert 0 <= data["selected"] < len(data["front"]["objectives"])
+    assert data["versions"]["hybridplan"] == hp.__version__
+    assert len(data["refinements"]) == 1  # refine = "selected" in the file
+
+
+def test_summary_names_the_scenario_and_the_files(planned):
+    assert "small_deg" in planned.stdout
+    for name in OUTPUTS:
+        assert f"wrote {planned.out / name}" in planned.stdout
+
+
+def test_csv_is_sampled_at_the_rate_in_degrees(planned):
+    data = planned.result()
+    header, rows = read_csv(planned.out / "trajectory.csv")
+    duration = data["trajectory"]["duration"]
+    assert header[0] == "t [s]"
+    assert header[1] == "q_joint1 [deg]" and header[-1] == "qddd_joint6 [deg/s^3]"
+    assert rows.shape == (len(expected_times(duration, RATE)), 1 + 4 * 6)
+    t = rows[:, 0]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(duration, abs=1e-12)
+    assert np.allclose(np.diff(t[:-1]), 1.0 / RATE, rtol=0, atol=1e-12)
+    assert 0 < t[-1] - t[-2] <= 1.0 / RATE + 1e-12
+    spline = spline_from_json(data)
+    for nu in range(4):
+        block = rows[:, 1 + 6 * nu : 1 + 6 * (nu + 1)]
+        assert np.allclose(block, np.rad2deg(spline(t, nu)), rtol=1e-12, atol=1e-9), nu
+    # The motion starts and ends at the file's via-points, given in degrees.
+    assert np.allclose(rows[0, 1:7], VIA_DEG[0]) and np.allclose(rows[-1, 1:7], VIA_DEG[-1])
+
+
+def test_csv_of_a_radian_file_is_in_radians(scenes, tmp_path):
+    run = run_main("plan", str(scenes["rad"]), "--out", str(tmp_path), "--rate", "20", "--quiet")
+    assert run.code == 0, run.stderr
+    header, rows = read_csv(tmp_path / "trajectory.csv")
+    assert header[1] == "q_joint1 [rad]"
+    spline = spline_from_json(run.result())
+    assert np.allclose(rows[:, 1:7], spline(rows[:, 0]), rtol=1e-12, atol=1e-12)
+    assert np.allclose(np.diff(rows[:-1, 0]), 1 / 20.0, rtol=0, atol=1e-12)
+
+
+def test_quiet_prints_nothing(scenes, tmp_path):
+    run = run_main("plan", str(scenes["none"]), "--out", str(tmp_path), "--rate", "20", "--quiet")
+    assert run.code == 0, run.stderr
+    assert run.stdout == ""
+    assert (tmp_path / "result.json").is_file()
+
+
+def test_seed_overrides_the_file_deterministically(scenes, tmp_path):
+    def objectives(seed: int, where: str) -> np.ndarray:
+        out = tmp_path / where
+        args = ["plan", str(scenes["none"]), "--out", str(out), "--rate", "10", "--quiet"]
+        run = run_main(*args, "--seed", str(seed))
+        assert run.code == 0, run.stderr
+        data = run.result()
+        assert data["seed"] == seed
+        return np.array(data["front"]["objectives"])
+
+    first, again, other = objectives(3, "a"), objectives(3, "b"), objectives(4, "c")
+    assert np.array_equal(first, again)
+    assert first.shape != other.shape or not np.array_equal(first, other)
+    # The same plan through the API, from the same file with the same seed.
+    s = load_scenario(scenes["none"])
+    config = replace(s.config, seed=3)
+    result = hp.plan(s.via, s.obstacles, limits=s.limits, robot=s.robot, config=config)
+    assert np.allclose(result.front.objectives, first, rtol=1e-12, atol=0)
+
+
+def test_no_refine_skips_the_refinement(scenes, tmp_path):
+    args = ["plan", str(scenes["deg"]), "--out", str(tmp_path), "--rate", "10", "--quiet"]
+    run = run_main(*args, "--no-refine")
+    assert run.code == 0, run.stderr
+    data = run.result()
+    assert data["refinements"] == []
+    assert data["swarm_front"] is None and data["swarm_metrics"] is None
+    assert data["timings"]["refinement"] == 0.0
+
+
+def test_obstacles_add_the_clearance_plot(scenes, tmp_path):
+    run = run_main("plan", str(scenes["sphere"]), "--out", str(tmp_path), "--rate", "10", "--quiet")
+    assert run.code == 0, run.stderr
+    for name in ("front.png", "joints.png", "clearance.png"):
+        assert_png(tmp_path / name)
+    data = run.result()
+    # margin 0: the selected member's certified clearance is a finite non-negative distance (m).
+    assert data["clearance"] is not None and data["clearance"] >= 0.0
+    assert all(c is not None for c in data["front"]["clearance"])
+
+
+# --- failures ------------------------------------------------------------------------------
+
+
+def one_line_reason(run: Run) -> str:
+    lines = run.stderr.splitlines()
+    assert len(lines) == 1, run.stderr
+    assert lines[0].startswith("hybridplan: "), lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "problem, expected",
+    [
+        ("missing", "No such file"),
+        ("syntax", "invalid TOML"),
+        ("unknown key", "limits.velocty: unknown key"),
+    ],
+)
+def test_invalid_scenario_exits_2_with_a_reason(scenes, tmp_path, problem, expected):
+    scene = tmp_path / "scene.toml"
+    text = scenes["none"].read_text()
+    if problem == "syntax":
+        scene.write_text(text.replace("[robot]", "[robot"))
+    elif problem == "unknown key":
+        scene.write_text(text.replace("velocity =", "velocty ="))
+    out = tmp_path / "out"
+    run = run_main("plan", str(scene), "--out", str(out), "--quiet")
+    assert run.code == 2
+    reason = one_line_reason(run)
+    assert expected in reason and "scene.toml" in reason
+    assert run.stdout == ""
+    assert not out.exists()  # nothing planned, nothing written
+
+
+@pytest.mark.parametrize("rate", ["0", "-5", "abc", "inf", "nan"])
+def test_bad_rate_exits_2(scenes, tmp_path, rate, capsys):
+    with pytest.raises(SystemExit) as exit_info:  # argparse's own exit
+        main(["plan", str(scenes["none"]), "--out", str(tmp_path / "out"), "--rate", rate])
+    assert exit_info.value.code == 2
+    reason = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--rate" in reason and rate in reason
+    assert not (tmp_path / "out").exists()
+
+
+def test_no_feasible_trajectory_exits_1(scenes, tmp_path):
+    run = run_main("plan", str(scenes["infeasible"]), "--out", str(tmp_path), "--rate", "10")
+    assert run.code == 1
+    reason = one_line_reason(run)
+    assert reason.startswith("hybridplan: too_fast: no feasible trajectory")
+    assert run.stdout == ""
+    data = run.result()  # the least violating member is still written, for inspection
+    assert data["success"] is False
+    assert min(data["front"]["violation"]) > 0
+    durations = np.array(data["front"]["objectives"])[:, 0]
+    assert np.all(durations <= 5 * 0.1 + 1e-9)  # n + 1 = 5 intervals of at most 0.1 s
+
+
+# --- demo and the two ways to start the command ------------------------------------------
+
+
+def test_demo_plans_the_paper_benchmark(tmp_path):
+    run = run_main("demo", "--out", str(tmp_path), "--no-refine", "--rate", "10", "--quiet")
+    assert run.code == 0, run.stderr
+    assert run.stdout == ""
+    data = run.result()
+    assert data["success"] is True
+    assert np.allclose(data["trajectory"]["via"], paper.via())
+    assert data["config"]["swarm"]["size"] == 100  # the paper's settings
+    header, _ = read_csv(tmp_path / "trajectory.csv")
+    assert header[1] == "q_joint1 [deg]"
+    assert_png(tmp_path / "front.png")
+
+
+def test_python_dash_m(scenes, tmp_path):
+    cmd = [sys.executable, "-m", "hybridplan.cli", "plan", str(scenes["none"])]
+    done = subprocess.run(
+        [*cmd, "--out", str(tmp_path), "--rate", "10"], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""  # no progress bars when stderr is not a terminal
+    assert "small_none" in done.stdout and "wrote" in done.stdout
+    assert json.loads((tmp_path / "result.json").read_text())["success"] is True
+
+
+@pytest.mark.skipif(shutil.which("hybridplan") is None, reason="console script not installed")
+def test_console_script(scenes, tmp_path):
+    done = subprocess.run(
+        [shutil.which("hybridplan"), "plan", str(scenes["none"]), "--out", str(tmp_path)]
+        + ["--rate", "10", "--quiet"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "" and done.stderr == ""
+    for name in OUTPUTS:
+        assert (tmp_path / name).is_file(), name
