@@ -1,4 +1,5 @@
-"""Every Python code block in the README and docs/ runs."""
+"""Every Python code block in the README and docs/ runs; every shell command line names real
+options and files."""
 
 from __future__ import annotations
 
@@ -31,3 +32,30 @@ def test_code_blocks_run(blocks, tmp_path, monkeypatch):
 
 def test_there_are_code_blocks():
     assert len(list(pages())) >= 1
+
+
+SHELL = re.compile(r"```bash\n(.*?)```", re.DOTALL)
+
+
+def commands():
+    """Every ``hybridplan ...`` and ``python <script>`` line of the pages' shell blocks."""
+    for page in PAGES:
+        for block in SHELL.findall(page.read_text()):
+            for line in block.splitlines():
+                words = line.split("#")[0].split()
+                if words[:1] == ["hybridplan"] or (words[:1] == ["python"] and len(words) > 1):
+                    yield pytest.param(words, id=f"{page.name}: {' '.join(words)}")
+
+
+@pytest.mark.parametrize("words", list(commands()))
+def test_shell_commands_name_real_options_and_files(words):
+    """The documented command lines parse (the CLI's own parser) and name files that exist;
+    running them end to end is tests/test_cli.py's and tests/test_examples.py's job."""
+    if words[0] == "hybridplan":
+        from hybridplan.cli import _parser
+
+        args = _parser().parse_args(words[1:])
+        if args.command == "plan":
+            assert (ROOT / args.scene).is_file(), args.scene
+    elif words[1] not in ("-m",):
+        assert (ROOT / words[1]).is_file(), words[1]
