@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from .config import Limits, PlannerConfig, RefineConfig, SwarmConfig
 from .errors import InvalidInput
@@ -181,17 +182,7 @@ def _prismatic(shortname: str) -> bool:
 def rpy_matrix(rpy: object) -> np.ndarray:
     """The URDF rotation ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` of ``rpy = (roll, pitch, yaw)``, rad."""
     r, p, y = (float(v) for v in np.asarray(rpy, dtype=float))
-
-    def rx(a: float) -> np.ndarray:
-        return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
-
-    def ry(a: float) -> np.ndarray:
-        return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
-
-    def rz(a: float) -> np.ndarray:
-        return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
-
-    return rz(y) @ ry(p) @ rx(r)
+    return np.asarray(pin.rpy.rpyToMatrix(r, p, y), dtype=float)
 
 
 def _describe(value: object) -> str:

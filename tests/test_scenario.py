@@ -264,9 +264,15 @@ def test_urdf_robot_relative_to_the_scenario_file(tmp_path, monkeypatch):
     assert result.front.intervals.shape[1] == 4  # n + 1 intervals with free virtual points
 
 
-def test_rpy_matches_pinocchio():
-    rpy = (0.3, -1.1, 2.4)
-    np.testing.assert_allclose(rpy_matrix(rpy), pin.rpy.rpyToMatrix(*rpy), atol=1e-14)
+def test_rpy_is_the_urdf_convention():
+    # Hand-worked: a quarter turn of yaw maps x to y; of pitch, z to x; of roll, y to z; and the
+    # URDF order applies roll first, then pitch, then yaw (R = Rz Ry Rx).
+    q = np.pi / 2
+    np.testing.assert_allclose(rpy_matrix((0, 0, q)) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(rpy_matrix((0, q, 0)) @ [0, 0, 1], [1, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(rpy_matrix((q, 0, 0)) @ [0, 1, 0], [0, 0, 1], atol=1e-15)
+    # Roll then yaw: y -> z (roll), and z is unmoved by yaw.
+    np.testing.assert_allclose(rpy_matrix((q, 0, q)) @ [0, 1, 0], [0, 0, 1], atol=1e-15)
 
 
 # --- every malformed file says where and why ----------------------------------------------------
