@@ -306,13 +306,17 @@ def median(rows: list[Run], get: Callable[[Run], float]) -> float:
 def verdicts(runs: dict[str, list[Run]]) -> None:
     hv = {k: median(v, lambda r: r.hypervolume) for k, v in runs.items()}
     pymoo = {k: v for k, v in hv.items() if k.startswith("pymoo")}
+    ours_rows = [k for k in ("ours CMOPSO (default)", "ours plain (no t-scal)") if k in hv]
+    if not pymoo or not ours_rows:
+        print("  (a verdict needs one of our rows and one of pymoo's)")
+        return
     best_name = max(pymoo, key=pymoo.get)
     best = pymoo[best_name]
 
     def verdict(ok: bool) -> str:
         return "MET" if ok else "NOT MET"
 
-    for ours in ("ours CMOPSO (default)", "ours plain (no t-scal)"):
+    for ours in ours_rows:
         print(
             f"  {ours} HV >= pymoo's best ({best_name}): {hv[ours]:.4f} vs {best:.4f} -> "
             f"{verdict(hv[ours] >= best)}"
@@ -333,7 +337,7 @@ def verdicts(runs: dict[str, list[Run]]) -> None:
         k: median(v, lambda r: (r.optimizer - r.evaluator) / r.evaluations) for k, v in runs.items()
     }
     nsga = "pymoo NSGA-II"
-    for ours in ("ours CMOPSO (default)", "ours plain (no t-scal)"):
+    for ours in ours_rows if nsga in per else ():
         print(
             f"  {ours} wall/eval <= NSGA-II's: {1e6 * per[ours]:.1f} vs {1e6 * per[nsga]:.1f} "
             f"us -> {verdict(per[ours] <= per[nsga])} (algorithm overhead {1e6 * ovh[ours]:.1f} "
@@ -342,9 +346,17 @@ def verdicts(runs: dict[str, list[Run]]) -> None:
 
 
 def benchmark(
-    scene: str, seeds: list[int], size: int, iterations: int, repository: int, hybrid: bool
+    scene: str,
+    seeds: list[int],
+    size: int,
+    iterations: int,
+    repository: int,
+    hybrid: bool,
+    only: list[str] | None = None,
 ) -> None:
     algorithms = variants(size, iterations, repository, hybrid)
+    if only:
+        algorithms = {k: f for k, f in algorithms.items() if any(o in k for o in only)}
     runs: dict[str, list[Run]] = {k: [] for k in algorithms}
     label = "obstacle-free paper benchmark" if scene == "free" else f"obstacle scene ({scene})"
     print(
@@ -377,6 +389,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5, help="seeds without obstacles")
     parser.add_argument("--scene-seeds", type=int, default=3, help="seeds on scene (c)")
     parser.add_argument("--no-refine", action="store_true", help="skip the hybrid row")
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        metavar="TEXT",
+        help="run only the rows whose name contains one of these (e.g. 'default' NSGA-II)",
+    )
     args = parser.parse_args()
     print(
         "Columns: wall = whole call (plan() or minimize()); opt = search loop (our swarm stage, "
@@ -390,9 +408,9 @@ def main() -> None:
         benchmark("free", [0], size=10, iterations=2, repository=10, hybrid=not args.no_refine)
         return
     if args.scene in ("free", "both"):
-        benchmark("free", list(range(args.seeds)), 100, 50, 100, not args.no_refine)
+        benchmark("free", list(range(args.seeds)), 100, 50, 100, not args.no_refine, args.only)
     if args.scene in ("c", "both"):
-        benchmark("c", list(range(args.scene_seeds)), 100, 50, 100, not args.no_refine)
+        benchmark("c", list(range(args.scene_seeds)), 100, 50, 100, not args.no_refine, args.only)
 
 
 if __name__ == "__main__":
