@@ -38,8 +38,10 @@ def derivative_coeffs(coeffs: np.ndarray, order: int) -> np.ndarray:
     return coeffs[..., order:] * falling
 
 
-def _horner(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Evaluate ``coeffs (..., d+1)`` at ``x (..., K)``."""
+def horner(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Evaluate polynomials with ascending coefficients ``coeffs (..., d+1)`` at ``x (..., K)``."""
+    if coeffs.shape[-1] == 1:  # a constant
+        return coeffs * np.ones_like(x)
     out = coeffs[..., -1:] * x + coeffs[..., -2:-1]
     for i in range(coeffs.shape[-1] - 3, -1, -1):
         out = out * x + coeffs[..., i : i + 1]
@@ -71,8 +73,8 @@ def _roots_on_pieces(coeffs: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     """
     lo = np.concatenate([np.zeros((breaks.shape[0], 1)), breaks], axis=-1)
     hi = np.concatenate([breaks, np.ones((breaks.shape[0], 1))], axis=-1)
-    f_lo = _horner(coeffs, lo)
-    f_hi = _horner(coeffs, hi)
+    f_lo = horner(coeffs, lo)
+    f_hi = horner(coeffs, hi)
     out = lo.copy()
     rows, piece = np.nonzero(f_lo * f_hi <= 0.0)
     if rows.size == 0:
@@ -95,11 +97,11 @@ def _roots_on_pieces(coeffs: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     active = np.arange(x.shape[0])
     last_step = np.zeros_like(x)
     for _ in range(_MAX_NEWTON_STEPS):
-        fx = _horner(c, x)
+        fx = horner(c, x)
         right = (fx < 0.0) == rising  # the root lies to the right of x
         a = np.where(right, x, a)
         b = np.where(right, b, x)
-        dfx = _horner(dc, x)
+        dfx = horner(dc, x)
         step = fx / np.where(dfx != 0.0, dfx, np.inf)
         # Plain Newton slows to a constant ratio r = 1 - 1/k at a root of multiplicity k (the
         # zero end conditions make double and triple roots common): scale the step by k.
@@ -218,7 +220,7 @@ def _span_ranges(
     jerk_roots = _quadratic_roots(derivative_coeffs(local, 3))
     snap_root = _linear_root(derivative_coeffs(local, 4))
     for order, roots in ((3, snap_root), (2, jerk_roots)):
-        values = _horner(polys[order], np.concatenate([ends, roots], axis=-1))
+        values = horner(polys[order], np.concatenate([ends, roots], axis=-1))
         span_max[order], span_min[order] = _max_last(values), _min_last(values)
     hulls = {}
     for order in (0, 1):
@@ -260,7 +262,7 @@ def _update(
     """Widen the span ranges where ``mask`` to the values of ``poly`` at the points ``x``."""
     if x.shape[0] == 0:
         return
-    values = _horner(poly[mask], x)
+    values = horner(poly[mask], x)
     span_max[mask] = np.maximum(span_max[mask], _max_last(values))
     span_min[mask] = np.minimum(span_min[mask], _min_last(values))
 

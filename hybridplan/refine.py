@@ -41,9 +41,10 @@ import numpy as np
 from .config import EpsilonForm, RefineConfig
 from .distance import DistanceCallback
 from .errors import InvalidInput
-from .limits import critical_points, derivative_coeffs
+from .limits import critical_points, derivative_coeffs, horner
 from .pareto import nondominated_mask
 from .problem import TrajectoryProblem
+from .result import Evaluation
 from .spline import N_COEFFS, build_batch
 from .symbolic import spline_function
 
@@ -94,9 +95,11 @@ class Refinement:
 
 @dataclass(frozen=True)
 class Solution:
-    """One exchange-loop solve: the candidate ``intervals`` and how it went."""
+    """One exchange-loop solve: the candidate ``intervals``, its exact ``evaluation`` (one row)
+    and how it went."""
 
     intervals: np.ndarray
+    evaluation: Evaluation
     feasible: bool
     status: str
     iterations: int
@@ -178,8 +181,7 @@ class Refiner:
             # nearest repair keeps its spirit: the budgeted objective is minimised instead.
             minimise, limit = ("time" if budget == "time" else "jerk"), math.inf
         sol = self.solve(h0, minimise, limit)
-        final = self.problem.evaluate(sol.intervals[None])
-        F1, cv1 = final.objectives[0], float(final.violation[0])
+        F1, cv1 = sol.evaluation.objectives[0], float(sol.evaluation.violation[0])
         if cv0 == 0:
             better = cv1 == 0 and bool(np.all(F1 <= F0))
             if cv1 > 0:
@@ -233,14 +235,16 @@ class Refiner:
             raw = np.asarray(sol["x"], dtype=float).ravel()
             if not np.all(np.isfinite(raw)):
                 message = f"Ipopt returned no usable point ({status}) in round {round_}"
-                return Solution(candidate, False, status, iterations, round_, message)
-            candidate = self._within_budget(raw, minimise, budget)
-            found = problem.evaluate(candidate[None])
+                found = problem.evaluate(candidate[None])
+                return Solution(candidate, found, False, status, iterations, round_, message)
+            candidate, found = self._within_budget(raw, minimise, budget)
             if found.violation[0] == 0:
-                return Solution(candidate, True, status, iterations, round_, f"Ipopt: {status}")
+                message = f"Ipopt: {status}"
+                return Solution(candidate, found, True, status, iterations, round_, message)
             if not stats["success"] and status != "Solved_To_Acceptable_Level":
                 return Solution(
                     candidate,
+                    found,
                     False,
                     status,
                     iterations,
@@ -254,6 +258,7 @@ class Refiner:
                 target += shortfall + _CLEARANCE_BACKOFF * resolution
         return Solution(
             candidate,
+            found,
             False,
             status,
             iterations,
@@ -279,22 +284,25 @@ class Refiner:
             )
         return np.clip(arr, problem.lower, problem.upper)
 
-    def _within_budget(self, h: np.ndarray, minimise: Minimise, budget: float) -> np.ndarray:
+    def _within_budget(
+        self, h: np.ndarray, minimise: Minimise, budget: float
+    ) -> tuple[np.ndarray, Evaluation]:
         """Clip to the interval bounds and remove a budget overshoot of rounding size by uniform
-        time scaling (``S1 -> c S1``, ``S2 -> c**-3 S2``), which the limit back-off absorbs."""
+        time scaling (``S1 -> c S1``, ``S2 -> c**-3 S2``), which the limit back-off absorbs.
+        Returns the candidate and its exact evaluation."""
         problem = self.problem
         h = np.clip(h, problem.lower, problem.upper)
-        if not math.isfinite(budget):
-            return h
-        F = problem.evaluate(h[None]).objectives[0]
+        found = problem.evaluate(h[None])
+        F = found.objectives[0]
         if minimise == "jerk" and F[0] > budget:
             scaled = h * (budget / F[0]) * (1.0 - 1e-15)
         elif minimise == "time" and F[1] > budget:
             scaled = h * (F[1] / budget) ** (1.0 / 3.0) * (1.0 + 1e-15)
         else:
-            return h
-        inside = np.all((scaled >= problem.lower) & (scaled <= problem.upper))
-        return scaled if inside else h
+            return h, found
+        if not np.all((scaled >= problem.lower) & (scaled <= problem.upper)):
+            return h, found
+        return scaled, problem.evaluate(scaled[None])
 
     def _limit_set(self, h: np.ndarray) -> _LimitSet:
         """The critical points of ``h`` whose value reaches :data:`_ACTIVATION` of the band."""
@@ -305,23 +313,16 @@ class Refiner:
         found: list[tuple[np.ndarray, ...]] = []
         for order, x in enumerate(p[0] for p in critical_points(built.coeffs)):  # (S, dof, K)
             poly = derivative_coeffs(local, order) / spans[:, None, None] ** order
-            value = np.zeros(x.shape)
-            for k in range(poly.shape[-1] - 1, -1, -1):
-                value = value * x + poly[..., k : k + 1]
+            value = horner(poly, x)
             level = np.abs(value - self._mid[order][None, :, None])
             level /= problem.band_scale[order][None, :, None]
             # A missing root stands in as its piece's left end: keep only the span ends and
             # true stationary points, each once.
             slope_poly = derivative_coeffs(local, order + 1)
-            slope = np.zeros(x.shape)
-            for k in range(slope_poly.shape[-1] - 1, -1, -1):
-                slope = slope * x + slope_poly[..., k : k + 1]
+            slope = horner(slope_poly, x)
             scale = np.abs(slope_poly).sum(axis=-1, keepdims=True)
             stationary = (np.abs(slope) <= 1e-8 * scale) | (x == 0.0) | (x == 1.0)
-            bend_poly = derivative_coeffs(local, order + 2)
-            bend = np.zeros(x.shape)
-            for k in range(bend_poly.shape[-1] - 1, -1, -1):
-                bend = bend * x + bend_poly[..., k : k + 1]
+            bend = horner(derivative_coeffs(local, order + 2), x)
             same = np.abs(x[..., :, None] - x[..., None, :]) <= 1e-12
             repeat = np.any(np.tril(same, -1), axis=-1)
             s, j, k = np.nonzero((level >= _ACTIVATION) & stationary & ~repeat)
@@ -522,7 +523,7 @@ def refine_front(
         fastest = feasible[np.argmin(F[feasible, 0])]
         smoothest = feasible[np.argmin(F[feasible, 1])]
         for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
-            record = _anchor(refiner, X[index], minimise)
+            record = _anchor(refiner, X[index], F[index], float(CV[index]), minimise)
             note(record)
             if record.accepted:
                 out = np.vstack([out, record.intervals])
@@ -557,22 +558,22 @@ def _fill_gap(refiner: Refiner, X: np.ndarray) -> Refinement | None:
     sol = refiner.solve(_scaled_to(problem, h, duration), "jerk", float(duration))
     where = f"at T = {duration:.6g} s between members at {F[i, 0]:.6g} and {F[i + 1, 0]:.6g} s"
     return _addition(
-        problem, h, F[i], 0.0, sol, "gap", f"gap filler {where}", f"no gap filler {where}", start
+        h, F[i], 0.0, sol, "gap", f"gap filler {where}", f"no gap filler {where}", start
     )
 
 
-def _anchor(refiner: Refiner, h: np.ndarray, minimise: Minimise) -> Refinement:
-    """One objective alone from ``h``: a new front member if the exact check passes."""
+def _anchor(
+    refiner: Refiner, h: np.ndarray, before: np.ndarray, violation: float, minimise: Minimise
+) -> Refinement:
+    """One objective alone from the member ``h`` (objectives ``before``, violation
+    ``violation``): a new front member if the exact check passes."""
     start = time.perf_counter()
-    problem = refiner.problem
-    before = problem.evaluate(h[None])
     sol = refiner.solve(h, minimise)
     goal = "fastest" if minimise == "time" else "smoothest"
     return _addition(
-        problem,
         h,
-        before.objectives[0],
-        float(before.violation[0]),
+        before,
+        violation,
         sol,
         "none",
         f"{goal} trajectory",
@@ -582,7 +583,6 @@ def _anchor(refiner: Refiner, h: np.ndarray, minimise: Minimise) -> Refinement:
 
 
 def _addition(
-    problem: TrajectoryProblem,
     source: np.ndarray,
     before: np.ndarray,
     violation_before: float,
@@ -594,7 +594,7 @@ def _addition(
 ) -> Refinement:
     """The record of a solve that adds a member (an anchor or a gap filler) rather than
     replacing one: accepted when the exact check passes; ``source`` the member it started from."""
-    after = problem.evaluate(sol.intervals[None])
+    after = sol.evaluation
     ok = bool(after.violation[0] == 0)
     return Refinement(
         intervals=sol.intervals if ok else source,
@@ -673,7 +673,7 @@ def reference_front(
         if not sol.feasible:
             return None
         found_X.append(sol.intervals)
-        found_F.append(problem.evaluate(sol.intervals[None]).objectives[0])
+        found_F.append(sol.evaluation.objectives[0])
         return sol.intervals
 
     fast = [keep(refiner.solve(h, "time")) for h in starts]
@@ -690,7 +690,7 @@ def reference_front(
         for h in (previous, fastest, starts[1]):
             sol = refiner.solve(_scaled_to(problem, h, duration), "jerk", float(duration))
             if sol.feasible:
-                S2 = problem.evaluate(sol.intervals[None]).objectives[0, 1]
+                S2 = sol.evaluation.objectives[0, 1]
                 if best is None or S2 < best[0]:
                     best = (S2, sol)
         if best is not None:
