@@ -113,11 +113,6 @@ class _Progress:
             self._refine.close()
 
 
-def _has_prismatic(scenario: Scenario) -> bool:
-    model = scenario.robot.model
-    return any(model.joints[j].shortname()[-2] == "P" for j in range(1, model.njoints))
-
-
 def _figures(scenario: Scenario, result: PlanResult, out: Path, deg: bool) -> list[Path]:
     items: list[tuple[str, Callable[[], object]]] = [
         (
@@ -188,7 +183,7 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     names = scenario.joint_names
     # A prismatic joint's positions are metres in any file: degrees only for all-revolute arms.
-    units = scenario.units if not _has_prismatic(scenario) else "rad"
+    units = "rad" if scenario.robot.prismatic.any() else scenario.units
     written = [
         export.write_result_json(out / "result.json", result, names),
         export.write_csv(out / "trajectory.csv", result.trajectory, rate, units, names),

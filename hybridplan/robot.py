@@ -152,6 +152,12 @@ class Robot:
         return self._link_frames
 
     @property
+    def prismatic(self) -> np.ndarray:
+        """``(dof,)`` bools: which joints are prismatic (their positions are metres, not
+        radians)."""
+        return np.array([j.shortname().startswith("JointModelP") for j in self._model.joints[1:]])
+
+    @property
     def position_limits(self) -> np.ndarray:
         """``(dof, 2)`` read-only array of ``[lower, upper]`` joint limits in radians."""
         return self._limits

@@ -139,12 +139,7 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
     name = p.string("scenario.name", head.get("name", default_name))
     robot, default_links = p.robot(top["robot"])
     # deg -> rad for revolute joints only: a prismatic joint's positions are metres in any file.
-    scale = np.array(
-        [
-            math.pi / 180 if units == "deg" and not _prismatic(j.shortname()) else 1.0
-            for j in robot.model.joints[1:]
-        ]
-    )
+    scale = np.where(robot.prismatic | (units != "deg"), 1.0, math.pi / 180)
     limits = p.limits(top["limits"], robot, scale)
     via = p.via(top["via"], robot, scale, limits, units)
     config = p.planner(top.get("planner", {}))
@@ -173,10 +168,6 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
         joint_names=robot.joint_names,
         source=source,
     )
-
-
-def _prismatic(shortname: str) -> bool:
-    return shortname.startswith("JointModelP")
 
 
 def rpy_matrix(rpy: object) -> np.ndarray:
@@ -450,7 +441,7 @@ class _Parser:
         if outside.any():
             i, j = (int(k) for k in np.argwhere(outside)[0])
             key = f"via[{i}].q[{j}]" if isinstance(value[i], dict) else f"via[{i}][{j}]"
-            unit = "m" if _prismatic(robot.model.joints[j + 1].shortname()) else units
+            unit = "m" if robot.prismatic[j] else units
             s = scale[j]
             raise self.error(
                 key,
