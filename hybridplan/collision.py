@@ -399,8 +399,10 @@ class CollisionChecker:
         frames: tuple[np.ndarray, np.ndarray],
         cap: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        closest_only: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distance of every pair ``(k, L, O)``, exact where it can be below ``cap (k,)``.
+        """Signed distance of every pair ``(k, L, O)``, exact where it can be below ``cap (k,)``
+        and (with ``closest_only``) where the pair can be the closest of its configuration.
 
         Elsewhere the pair's lower bound stands: the minimum over pairs is exact when it is below
         ``cap``, and a valid lower bound otherwise. ``frames`` are the link boxes' rotations and
@@ -410,9 +412,9 @@ class CollisionChecker:
         lower, upper = self._bounds(frames) if bounds is None else bounds
         if lower.shape[1] == 0:
             return lower, np.zeros(k, int)
-        best_upper = np.minimum(upper.min(axis=1), cap)
-        # GJK only where the bounds leave the pair undecided and it could be the closest.
-        rows, pairs = np.nonzero((lower <= best_upper[:, None]) & (upper > lower))
+        limit = np.minimum(upper.min(axis=1), cap) if closest_only else cap
+        # GJK only where the bounds leave the pair undecided (and it could be the closest).
+        rows, pairs = np.nonzero((lower <= limit[:, None]) & (upper > lower))
         value = lower.copy()
         res = coal.DistanceResult()
         n_obs = len(self.parts)
@@ -495,20 +497,10 @@ class CollisionChecker:
         x = np.concatenate([np.arange(c) / c for c in count])
         span, x = np.append(span, n_spans - 1), np.append(x, 1.0)
         frames = self._link_frames(self._positions(coeffs, np.zeros(span.size, int), span, x))
-        n_pairs = len(self.links) * len(self.parts)
-        lower, upper = (b[:, :n_pairs] for b in self._bounds(frames))
-        value = lower.copy()
-        res = coal.DistanceResult()
-        rot, centre = frames
-        n_obs = len(self.parts)
-        for i, p in zip(*(a.tolist() for a in np.nonzero((lower <= cap) & (upper > lower)))):
-            res.clear()
-            b, o = divmod(p, n_obs)
-            request = self._requests[b][o]
-            pose = coal.Transform3s(rot[i, b], centre[i, b])
-            value[i, p] = self._pairs[b][o](pose, self._obs_tf[o], request, res)
-            request.updateGuess(res)
-        return Profiles(span, x, value.reshape(span.size, len(self.links), n_obs))
+        value, _ = self._pair_distances(frames, np.full(span.size, cap), closest_only=False)
+        shape = (span.size, len(self.links), len(self.parts))
+        # Self-collision pairs follow the link-obstacle ones: not wanted here.
+        return Profiles(span, x, value[:, : shape[1] * shape[2]].reshape(shape))
 
     # ------------------------------------------------------------------ over the motion
 
