@@ -115,7 +115,7 @@ def plan(
         problem.time_scaled_copies if config.swarm.time_scaling else None,
     )
     swarm_done = time.perf_counter()
-    front, selected, metrics, success, message = assemble(problem, archive.X, archive.F)
+    front, selected, metrics, success, message = assemble(problem, archive.X)
     swarm_front, swarm_metrics, records = None, None, ()
     refined = time.perf_counter()
     if config.refinement is not None:
@@ -127,9 +127,7 @@ def plan(
         refined = time.perf_counter()
         # Filtered again, measured again and selected again: refined members can dominate
         # their neighbours, and the anchors widen the front.
-        front, selected, metrics, success, message = assemble(
-            problem, X, problem.evaluate(X).objectives
-        )
+        front, selected, metrics, success, message = assemble(problem, X)
         accepted = sum(r.accepted for r in records)
         message += f"; refinement accepted {accepted} of {len(records)} solves"
     done = time.perf_counter()
@@ -159,23 +157,18 @@ def plan(
     )
 
 
-def assemble(
-    problem: TrajectoryProblem, X: np.ndarray, F: np.ndarray
-) -> tuple[Front, int, Metrics, bool, str]:
-    """Sort a repository ``X`` (objectives ``F``) into a :class:`Front`, select and measure.
+def assemble(problem: TrajectoryProblem, X: np.ndarray) -> tuple[Front, int, Metrics, bool, str]:
+    """Sort a member set ``X`` into a :class:`Front` by duration, select and measure.
 
     The members are evaluated once more, so the returned objectives and violations come from the
     exact evaluator even for candidates that entered the repository through the scaling law.
     """
-    order = np.lexsort((F[:, 1], F[:, 0]))
-    X = X[order]
     final = problem.evaluate(X)
+    order = np.lexsort((final.objectives[:, 1], final.objectives[:, 0]))
     # A member can turn out dominated once evaluated exactly (a time-scaled copy right at a
     # limit or at the margin, where rounding decides): filter again under Definition 2.
-    keep = nondominated_mask(final.objectives, final.violation)
-    if not keep.all():
-        X = X[keep]
-        final = problem.evaluate(X)
+    keep = order[nondominated_mask(final.objectives[order], final.violation[order])]
+    X, final = X[keep], final.take(keep)
     F, CV = final.objectives, final.violation
     choice = fuzzy_select(F, CV)
     # Both certificates are valid lower bounds; the swarm's may be the larger where its first

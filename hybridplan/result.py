@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -46,6 +46,10 @@ class Evaluation:
     @property
     def feasible(self) -> np.ndarray:
         return self.violation == 0.0
+
+    def take(self, index: np.ndarray) -> Evaluation:
+        """The evaluation of the candidates ``index`` (indices or a boolean mask), in that order."""
+        return Evaluation(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
 @dataclass(frozen=True)
