@@ -45,7 +45,7 @@ from .limits import critical_points, derivative_coeffs, horner
 from .pareto import nondominated_mask
 from .problem import TrajectoryProblem
 from .result import Evaluation
-from .spline import N_COEFFS, build_batch
+from .spline import N_COEFFS, Construction, build_batch
 from .symbolic import spline_function
 
 Minimise = Literal["time", "jerk"]
@@ -226,8 +226,11 @@ class Refiner:
         status, iterations = "", 0
         candidate, distances = start, None
         for round_ in range(1, self.config.max_rounds + 1):
-            limits = self._limit_set(candidate)
-            distances = self._distance_set(candidate, target, distances)
+            built = build_batch(
+                candidate[None], problem.via, problem._boundary, problem.virtual_points
+            )
+            limits = self._limit_set(built)
+            distances = self._distance_set(built, target, distances)
             solver, lbg, ubg = self._nlp(limits, distances, minimise, budget)
             sol = solver(x0=candidate, lbx=problem.lower, ubx=problem.upper, lbg=lbg, ubg=ubg)
             stats = solver.stats()
@@ -304,10 +307,10 @@ class Refiner:
             return h, found
         return scaled, problem.evaluate(scaled[None])
 
-    def _limit_set(self, h: np.ndarray) -> _LimitSet:
-        """The critical points of ``h`` whose value reaches :data:`_ACTIVATION` of the band."""
+    def _limit_set(self, built: Construction) -> _LimitSet:
+        """The critical points of one iterate (its spline ``built``, a batch of one) whose value
+        reaches :data:`_ACTIVATION` of the band."""
         problem = self.problem
-        built = build_batch(h[None], problem.via, problem._boundary, problem.virtual_points)
         local = np.moveaxis(built.coeffs[0], 1, -1)  # (S, dof, 6)
         spans = built.intervals[0]
         found: list[tuple[np.ndarray, ...]] = []
@@ -338,15 +341,14 @@ class Refiner:
         return _LimitSet(span, joint, order_, x, curvature)
 
     def _distance_set(
-        self, h: np.ndarray, target: float, previous: _DistanceSet | None
+        self, built: Construction, target: float, previous: _DistanceSet | None
     ) -> _DistanceSet | None:
-        """Local minima (in time) of every pair's distance along ``h`` below ``target + band``,
-        with the points of earlier rounds (a step can bring the arm close elsewhere)."""
-        problem = self.problem
-        checker = problem.collision
+        """Local minima (in time) of every pair's distance along one iterate (its spline
+        ``built``) below ``target + band``, with the points of earlier rounds (a step can bring
+        the arm close elsewhere)."""
+        checker = self.problem.collision
         if checker is None:
             return None
-        built = build_batch(h[None], problem.via, problem._boundary, problem.virtual_points)
         spacing = checker.resolution / _SAMPLES_PER_RESOLUTION
         profiles = checker.pair_profiles(built.coeffs[0], spacing, target + _DISTANCE_BAND)
         d = profiles.distance  # (k, L, O)
