@@ -15,7 +15,6 @@ front of obstacle scene (c). Prints medians; not a test.
 from __future__ import annotations
 
 import argparse
-import re
 import statistics
 import time
 from collections import Counter
@@ -25,11 +24,7 @@ import numpy as np
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.pareto import hypervolume_2d
-
-
-def _reason(message: str) -> str:
-    """A rejection message without its numbers, so that equal reasons count once."""
-    return re.sub(r"\s*\(.*", "", message.split(";")[0])
+from hybridplan.reproduce import rejection_reason
 
 
 def _config(refine: str, seed: int, swarm: hp.SwarmConfig) -> hp.PlannerConfig:
@@ -99,7 +94,7 @@ def obstacle_free(seeds: list[int], points: int, swarm: hp.SwarmConfig) -> None:
         f"median {statistics.median(r.iterations for r in members):.0f} Ipopt iterations, "
         f"rounds {dict(sorted(Counter(r.rounds for r in members).items()))}"
     )
-    kept = Counter(_reason(r.message) for r in members if not r.accepted)
+    kept = Counter(rejection_reason(r.message) for r in members if not r.accepted)
     for reason, count in kept.most_common():
         print(f"  kept {count}: {reason}")
     if accepted:
@@ -126,7 +121,7 @@ def obstacles(scene: str, swarm: hp.SwarmConfig, members: tuple[str, ...]) -> No
             f"{f'{ok}/{n}':>10} {result.timings['swarm']:>8.2f} "
             f"{result.timings['refinement']:>9.2f}"
         )
-        kept = Counter(_reason(r.message) for r in result.refinements if not r.accepted)
+        kept = Counter(rejection_reason(r.message) for r in result.refinements if not r.accepted)
         for reason, count in kept.most_common():
             print(f"{'':>12}kept {count}: {reason}")
 

@@ -174,7 +174,7 @@ _GROUP = re.compile(r"\s*\((?:[^()]|\([^()]*\))*\)")
 _NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?!\w)")
 
 
-def _reason(message: str) -> str:
+def rejection_reason(message: str) -> str:
     """Why a solve was not accepted, its numbers dropped or replaced by ``N`` so that equal
     reasons count once."""
     text = message.removeprefix("kept the member: ")
@@ -208,7 +208,7 @@ def refinement_summary(records: Sequence[Refinement], seconds: float) -> str:
         f"median per solve {iterations:g} Ipopt iterations in {rounds:g} exchange "
         f"round{'' if rounds == 1 else 's'}; {seconds:.3f} s"
     )
-    reasons = Counter(_reason(r.message) for r in records if not r.accepted)
+    reasons = Counter(rejection_reason(r.message) for r in records if not r.accepted)
     if reasons:
         line += "; not accepted: " + ", ".join(f"{n} x {why!r}" for why, n in reasons.most_common())
     return line
