@@ -508,51 +508,57 @@ def refine_front(
     """
     config = refiner.config
     chosen = range(X.shape[0]) if config.members == "all" else [selected]
-    out = X.copy()
+    # The new member set and its exact objectives and violations, kept up to date from the
+    # records (each carries the exact evaluation of what it returns).
+    out, out_F, out_CV = X.copy(), F.copy(), CV.copy()
     records: list[Refinement] = []
 
-    def note(record: Refinement) -> None:
+    def note(record: Refinement, index: int | None = None) -> None:
+        nonlocal out, out_F, out_CV
         records.append(record)
+        if index is not None:
+            out[index], out_F[index], out_CV[index] = (
+                record.intervals,
+                record.after,
+                record.violation_after,
+            )
+        elif record.accepted:  # an added member
+            out = np.vstack([out, record.intervals])
+            out_F = np.vstack([out_F, record.after])
+            out_CV = np.append(out_CV, record.violation_after)
         if callback is not None:
             callback(record)
 
     for i in chosen:
-        record = refiner.refine(X[i])
-        out[i] = record.intervals
-        note(record)
+        note(refiner.refine(X[i]), i)
     feasible = np.flatnonzero(CV == 0)
     if config.members == "all" and config.anchors and feasible.size:
         fastest = feasible[np.argmin(F[feasible, 0])]
         smoothest = feasible[np.argmin(F[feasible, 1])]
         for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
-            record = _anchor(refiner, X[index], F[index], float(CV[index]), minimise)
-            note(record)
-            if record.accepted:
-                out = np.vstack([out, record.intervals])
+            note(_anchor(refiner, X[index], F[index], float(CV[index]), minimise))
     if config.members == "all":
         for _ in range(config.fill_gaps):
-            record = _fill_gap(refiner, out)
+            record = _fill_gap(refiner, out, out_F, out_CV)
             if record is None:
                 break
             note(record)
-            if record.accepted:
-                out = np.vstack([out, record.intervals])
     return out, tuple(records)
 
 
-def _fill_gap(refiner: Refiner, X: np.ndarray) -> Refinement | None:
-    """One solve at the middle duration of the widest gap of the feasible front of ``X``: the
-    gap between neighbours ``(T1, J1)``, ``(T2, J2)`` leaves ``(T2 - T1)(J1 - J2)`` uncovered.
-    ``None`` when fewer than two feasible members exist."""
+def _fill_gap(refiner: Refiner, X: np.ndarray, F: np.ndarray, CV: np.ndarray) -> Refinement | None:
+    """One solve at the middle duration of the widest gap of the feasible front of ``X``
+    (objectives ``F``, violations ``CV``): the gap between neighbours ``(T1, J1)``,
+    ``(T2, J2)`` leaves ``(T2 - T1)(J1 - J2)`` uncovered. ``None`` when fewer than two feasible
+    members exist."""
     start = time.perf_counter()
     problem = refiner.problem
-    found = problem.evaluate(X)
-    ok = found.violation == 0
-    keep = np.flatnonzero(ok)[nondominated_mask(found.objectives[ok], found.violation[ok])]
+    ok = CV == 0
+    keep = np.flatnonzero(ok)[nondominated_mask(F[ok], CV[ok])]
     if keep.size < 2:
         return None
-    keep = keep[np.argsort(found.objectives[keep, 0])]
-    F = found.objectives[keep]
+    keep = keep[np.argsort(F[keep, 0])]
+    F = F[keep]
     area = np.diff(F[:, 0]) * -np.diff(F[:, 1])
     i = int(np.argmax(area))
     duration = 0.5 * (F[i, 0] + F[i + 1, 0])
