@@ -36,6 +36,11 @@ _AXES = {"X": 0, "Y": 1, "Z": 2}
 # The first sampling grid moves the arm at most this many resolutions per interval; finer
 # intervals come from bisection only where the certificate needs them.
 _FIRST_GRID = 64.0
+# ... with at most this many intervals per span. A wildly overshooting spline (a tiny interval
+# beside a long one) can have a travel bound of kilometres; a grid proportional to it cost
+# thousands of samples per span, while bisection refines only where the bound is inconclusive
+# and one sample in collision settles the whole trajectory.
+_FIRST_GRID_MAX = 64
 _BERNSTEIN_4 = bernstein_matrix(4)  # the velocity (in x) of a quintic span is a quartic
 
 
@@ -524,7 +529,8 @@ class CollisionChecker:
         m, n_spans = coeffs.shape[:2]
         stop_above = np.broadcast_to(np.asarray(stop_above, float), (m,))
         travel = self._travel(coeffs)  # (m, S): no point of the arm moves farther per span
-        count = np.maximum(np.ceil(travel / (_FIRST_GRID * self.resolution)).astype(int), 1)
+        count = np.ceil(travel / (_FIRST_GRID * self.resolution)).astype(int)
+        count = np.clip(count, 1, _FIRST_GRID_MAX)
         # First grid: count + 1 points per span (the span ends are shared, evaluated twice).
         cand = np.repeat(np.repeat(np.arange(m), n_spans), (count + 1).ravel())
         span = np.repeat(np.tile(np.arange(n_spans), m), (count + 1).ravel())

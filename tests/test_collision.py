@@ -313,6 +313,25 @@ def thin_obstacle(kind: str, point: np.ndarray) -> object:
     )
 
 
+def test_wildly_overshooting_spline_is_still_certified(near_path_checker):
+    # A tiny interval beside long ones makes the spline swing far out: the travel bound of a
+    # span is hundreds of metres, more than the first grid's interval cap covers, so the
+    # certificate rests on bisection there.
+    checker = near_path_checker
+    H = np.array([[0.05, 5.0, 0.05, 5.0, 0.05], [0.05, 0.05, 5.0, 0.05, 0.05]])
+    built = build_batch(H, VIA, ZERO_BOUNDARY, "free")
+    travel = checker._travel(built.coeffs).max(axis=1)
+    assert np.all(travel > col._FIRST_GRID * col._FIRST_GRID_MAX * checker.resolution)
+    full = checker.clearance(built.coeffs, built.intervals)
+    stop = checker.clearance(built.coeffs, built.intervals, stop_above=0.0)
+    dense = np.array([dense_minimum(checker, h, 100001) for h in H])
+    assert np.all(full.certified <= dense + 1e-9)
+    assert np.all(full.certified >= dense - RESOLUTION)
+    assert np.all(stop.certified <= dense + 1e-9)
+    # Both collide: the stopped search must say so too.
+    assert np.all(dense < 0) and np.all(stop.certified <= 0.0)
+
+
 @pytest.mark.parametrize("kind", ["sphere", "plate"])
 def test_thin_obstacle_missed_by_fixed_rate_sampling_is_caught(kind):
     # Lopsided intervals: the naive midpoints are no simple fraction of the spline's spans, so
