@@ -9,6 +9,7 @@ from .collision import CollisionChecker
 from .config import BoundaryConditions, Limits, PlannerConfig, RefineConfig, SwarmConfig
 from .errors import HybridplanError, InvalidInput, NotSupportedYet, PlanningFailed
 from .geometry import Box, Capsule, ConvexHull, Cylinder, LinkBox, Sphere, Union
+from .parallel import TaskResult, plan_many
 from .planner import plan
 from .problem import TrajectoryProblem
 from .refine import ReferenceFront, Refinement, Refiner, reference_front
@@ -48,12 +49,14 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SwarmConfig",
+    "TaskResult",
     "TrajectoryProblem",
     "TrajectorySamples",
     "ViaPointSpline",
     "load_scenario",
     "parse_scenario",
     "plan",
+    "plan_many",
     "puma560",
     "reference_front",
 ]

@@ -166,6 +166,11 @@ def _warm_request() -> coal.DistanceRequest:
     return request
 
 
+# The cached guess of a fresh request: every trajectory's GJK calls start from it.
+_GUESS = coal.DistanceRequest().cached_gjk_guess.copy()
+_SUPPORT_GUESS = coal.DistanceRequest().cached_support_func_guess.copy()
+
+
 # Witness points feed the refinement's distance gradients: GJK to 1e-10 m instead of the default
 # 1e-6 m (curved shapes such as cylinders otherwise give gradients noisy to ~1e-4), EPA to 1e-8 m
 # (at 1e-9 and below coal 3.0.3's EPA fails on some shallow box-cylinder penetrations and
@@ -278,6 +283,7 @@ class CollisionChecker:
         self.robot = robot
         self.links = tuple(links)
         self.parts = as_obstacles(obstacles)
+        self._obstacles = obstacles  # as given, to rebuild the checker when unpickled
         # owner[i]: the index, in the caller's sequence, of the obstacle part i belongs to.
         listed = obstacles if isinstance(obstacles, (list, tuple)) else (obstacles,)
         self.owner = np.repeat(
@@ -324,6 +330,12 @@ class CollisionChecker:
         self._self_requests = [_warm_request() for _ in self.self_pairs]
         self._link_inner = np.min(self._link_half, axis=1)
         self._link_outer = np.linalg.norm(self._link_half, axis=1)
+
+    def __reduce__(self) -> tuple:
+        # coal's distance functors do not pickle: a copy (for a worker process) is rebuilt from
+        # the constructor's arguments, with fresh warm-start requests.
+        args = (self.robot, self._obstacles, self.links, self.resolution, bool(self.self_pairs))
+        return (CollisionChecker, args)
 
     # ------------------------------------------------------------------ per configuration
 
@@ -405,6 +417,7 @@ class CollisionChecker:
         cap: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         closest_only: bool = True,
+        owner: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Signed distance of every pair ``(k, L, O)``, exact where it can be below ``cap (k,)``
         and (with ``closest_only``) where the pair can be the closest of its configuration.
@@ -412,6 +425,12 @@ class CollisionChecker:
         Elsewhere the pair's lower bound stands: the minimum over pairs is exact when it is below
         ``cap``, and a valid lower bound otherwise. ``frames`` are the link boxes' rotations and
         centres from :meth:`_link_frames`. Also returns the GJK calls per configuration.
+
+        GJK is warm-started from the pair's previous solution, but only within one trajectory
+        (``owner (k,)``, the trajectory of each configuration; one trajectory when ``None``):
+        each trajectory's calls run together and start from the same guess, so a trajectory's
+        distances do not depend on which others share the batch (a batch split over workers
+        gives the same bits).
         """
         k = frames[1].shape[0]
         lower, upper = self._bounds(frames) if bounds is None else bounds
@@ -420,22 +439,35 @@ class CollisionChecker:
         limit = np.minimum(upper.min(axis=1), cap) if closest_only else cap
         # GJK only where the bounds leave the pair undecided (and it could be the closest).
         rows, pairs = np.nonzero((lower <= limit[:, None]) & (upper > lower))
+        if owner is not None:
+            order = np.argsort(owner[rows], kind="stable")
+            rows, pairs = rows[order], pairs[order]
+            whose = owner[rows].tolist()
+        else:
+            whose = [0] * rows.size
         value = lower.copy()
         res = coal.DistanceResult()
         n_obs = len(self.parts)
         n_link_obs = len(self.links) * n_obs
         rot, centre = frames
-        for i, p in zip(rows.tolist(), pairs.tolist()):
-            res.clear()
+        started: dict[int, int] = {}  # pair -> the trajectory its request's guess comes from
+        for i, p, w in zip(rows.tolist(), pairs.tolist(), whose):
             if p < n_link_obs:
                 b, o = divmod(p, n_obs)
                 request = self._requests[b][o]
+            else:
+                s = p - n_link_obs
+                request = self._self_requests[s]
+            if started.get(p) != w:
+                started[p] = w
+                request.cached_gjk_guess = _GUESS
+                request.cached_support_func_guess = _SUPPORT_GUESS
+            res.clear()
+            if p < n_link_obs:
                 pose = coal.Transform3s(rot[i, b], centre[i, b])
                 value[i, p] = self._pairs[b][o](pose, self._obs_tf[o], request, res)
             else:
-                s = p - n_link_obs
                 a, b = self.self_pairs[s]
-                request = self._self_requests[s]
                 pose_a = coal.Transform3s(rot[i, a], centre[i, a])
                 pose_b = coal.Transform3s(rot[i, b], centre[i, b])
                 value[i, p] = 0.5 * self._self_compute[s](pose_a, pose_b, request, res)
@@ -648,7 +680,7 @@ class CollisionChecker:
         already computed for these points."""
         if frames is None:
             frames = self._link_frames(self._positions(coeffs, cand, span, x))
-        value, calls = self._pair_distances(frames, cap[cand], bounds)
+        value, calls = self._pair_distances(frames, cap[cand], bounds, owner=cand)
         d = value.min(axis=1, initial=np.inf)
         np.add.at(state.samples, cand, 1)
         np.add.at(state.gjk, cand, calls)

@@ -260,6 +260,28 @@ def check_interval_bounds(value: object) -> tuple[float, float]:
     return low, high
 
 
+def check_parallel(parallel: object) -> None:
+    """Raise :class:`InvalidInput` unless ``parallel`` is a valid ``PlannerConfig.parallel``."""
+    from concurrent.futures import Executor
+
+    if parallel is None or isinstance(parallel, Executor) or is_dask_client(parallel):
+        return
+    if isinstance(parallel, (int, np.integer)) and not isinstance(parallel, bool):
+        if parallel >= 1:
+            return
+    raise InvalidInput(
+        "parallel must be None, a number of worker processes >= 1, a "
+        f"concurrent.futures.Executor or a dask.distributed.Client, got {parallel!r}"
+    )
+
+
+def is_dask_client(obj: object) -> bool:
+    """Whether ``obj`` is a ``dask.distributed.Client`` (checked without importing Dask)."""
+    return any(
+        f"{c.__module__}.{c.__qualname__}" == "distributed.client.Client" for c in type(obj).__mro__
+    )
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Everything :func:`hybridplan.plan` needs besides the task itself.
@@ -286,6 +308,13 @@ class PlannerConfig:
     self_collision : bool
         Also keep non-neighbouring link boxes apart (off by default, as in the paper). The
         clearance then certifies the obstacle distance and half of the self distance.
+    parallel : None, int, concurrent.futures.Executor or dask.distributed.Client
+        Where the swarm's batches are evaluated: ``None`` in this process (the default); an
+        integer ``n >= 1``, on ``n`` worker processes started for the run; or on an executor or
+        Dask client the caller owns (and shuts down). Each batch is split in contiguous chunks,
+        one per worker; the random draws stay in this process, so the front is the same as
+        serial for the same seed. Worth it when an evaluation is slow (obstacles: about 1 ms per
+        candidate); the obstacle-free evaluator is too fast to gain. See ``docs/parallel.md``.
     """
 
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
@@ -296,8 +325,10 @@ class PlannerConfig:
     margin: float = 0.0
     collision_resolution: float = 0.02
     self_collision: bool = False
+    parallel: object = None
 
     def __post_init__(self) -> None:
+        check_parallel(self.parallel)
         for name in ("margin", "collision_resolution"):
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and math.isfinite(value) and value >= 0

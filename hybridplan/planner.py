@@ -13,6 +13,7 @@ from .collision import CollisionChecker
 from .config import BoundaryConditions, Limits, PlannerConfig
 from .errors import InvalidInput
 from .geometry import LinkBox, as_obstacles, puma560_link_boxes
+from .parallel import batch_evaluator
 from .pareto import fuzzy_select, hypervolume_2d, nondominated_mask, spacing, spread
 from .problem import TrajectoryProblem
 from .refine import Refinement, Refiner, refine_front
@@ -104,16 +105,17 @@ def plan(
     )
     rng = np.random.default_rng(config.seed)
     setup = time.perf_counter()
-    archive = cmopso.run(
-        problem.evaluate,
-        problem.lower,
-        problem.upper,
-        config.swarm,
-        rng,
-        problem.reference_point,
-        callback,
-        problem.time_scaled_copies if config.swarm.time_scaling else None,
-    )
+    with batch_evaluator(problem, config.parallel) as evaluate:
+        archive = cmopso.run(
+            evaluate,
+            problem.lower,
+            problem.upper,
+            config.swarm,
+            rng,
+            problem.reference_point,
+            callback,
+            problem.time_scaled_copies if config.swarm.time_scaling else None,
+        )
     swarm_done = time.perf_counter()
     front, selected, metrics, success, message = assemble(problem, archive.X)
     swarm_front, swarm_metrics, records = None, None, ()

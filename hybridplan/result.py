@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .errors import InvalidInput
 from .limits import Extrema
 from .spline import ViaPointSpline
 
@@ -50,6 +52,15 @@ class Evaluation:
     def take(self, index: np.ndarray) -> Evaluation:
         """The evaluation of the candidates ``index`` (indices or a boolean mask), in that order."""
         return Evaluation(*(getattr(self, f.name)[index] for f in fields(self)))
+
+    @staticmethod
+    def concatenate(parts: Sequence[Evaluation]) -> Evaluation:
+        """The evaluations of consecutive batches as one, rows in the order given."""
+        if not parts:
+            raise InvalidInput("concatenate needs at least one Evaluation")
+        return Evaluation(
+            *(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Evaluation))
+        )
 
 
 @dataclass(frozen=True)

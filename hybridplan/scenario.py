@@ -470,6 +470,12 @@ class _Parser:
                     kwargs[k] = self.choice(key, v, REFINE_MODES)
             elif k == "virtual_points":
                 kwargs[k] = self.choice(key, v, ("free", "midpoint"))
+            elif k == "parallel":
+                if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+                    raise self.error(
+                        key, f"expected a number of worker processes >= 1, found {_describe(v)}"
+                    )
+                kwargs[k] = v
             else:
                 kwargs[k] = self.like(key, v, defaults[k])
         return self.build("planner", PlannerConfig, **kwargs)
