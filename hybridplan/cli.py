@@ -1,22 +1,37 @@
-"""The ``hybridplan`` command: plan a scenario file, or the paper benchmark.
+"""The ``hybridplan`` command: plan a scenario file, many at once, or the paper benchmark.
 
     hybridplan plan SCENE.toml --out DIR [--seed N] [--no-refine] [--rate HZ] [--quiet]
+    hybridplan plan-many SCENE.toml... --out DIR [--scheduler ADDRESS | --workers N]
+                         [--seed N] [--no-refine] [--rate HZ] [--quiet]
     hybridplan demo --out DIR [--seed N] [--no-refine] [--rate HZ] [--quiet]
 
-Writes ``result.json`` (the front, the selection, metrics, timings, solver statuses, versions),
-``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the scenario's angle units;
-radians for an arm with a prismatic joint)
+``plan`` and ``demo`` write ``result.json`` (the front, the selection, metrics, timings, solver
+statuses, versions), ``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the
+scenario's angle units; radians for an arm with a prismatic joint)
 and PNG plots (the front, the joints with their limits, the clearance with obstacles). Exit
 code 0 on success, 1 when no feasible trajectory exists, 2 for an invalid scenario or option,
 each failure with a one-line reason on stderr.
+
+``plan-many`` reads every file first (an invalid one is reported and the others go on), plans
+the valid ones with :func:`hybridplan.plan_many` on a local process pool (``--workers``, by
+default one process per CPU; one worker plans in this process) or on a Dask cluster
+(``--scheduler``), and writes the same files as ``plan`` into ``DIR/<file stem>/`` (a numeric
+suffix tells apart files of the same stem), in this process as each scene ends. It prints a
+table of the scenes (``DIR/summary.csv`` holds the same), each failure's reason on stderr, and
+exits 0 when every scene planned, 1 when one had no feasible trajectory or raised while
+planning, 2 when a file was invalid (2 wins over 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import csv
 import dataclasses
 import math
+import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -26,11 +41,15 @@ from . import export, paper, plotting
 from .collision import CollisionChecker
 from .config import PlannerConfig
 from .errors import HybridplanError, InvalidInput, NotSupportedYet
+from .parallel import TaskResult, plan_many
 from .planner import plan
 from .refine import Refinement
 from .result import PlanResult
 from .robot import puma560
 from .scenario import Scenario, load_scenario
+
+# What reading a scenario file can raise for a bad file (not a bug): exit code 2.
+_INVALID = (InvalidInput, NotSupportedYet, OSError)
 
 
 def _rate(text: str) -> float:
@@ -43,6 +62,18 @@ def _rate(text: str) -> float:
     return value
 
 
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of worker processes >= 1, got {text!r}"
+        )
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hybridplan", description="Time-jerk optimal trajectories through via-points."
@@ -50,8 +81,33 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("plan", help="plan the scenario of a TOML file")
     run.add_argument("scene", type=Path, help="scenario file (TOML; see docs/scenarios.md)")
+    many = commands.add_parser(
+        "plan-many",
+        help="plan several scenario files at once, on local processes or a Dask cluster",
+        description="Plan every scenario file, one task per file, and write the files of "
+        "`plan` for each into OUT/<file stem>/ (OUT/<stem>_2/, ... for a repeated stem); print "
+        "a table of the scenes and write it as OUT/summary.csv. An invalid file is reported "
+        "and the others still planned. Exit code 0 when every scene planned, 1 when one had "
+        "no feasible trajectory or raised while planning, 2 when a file was invalid.",
+    )
+    many.add_argument("scenes", nargs="+", type=Path, metavar="SCENE", help="scenario files (TOML)")
+    where = many.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="plan on the Dask cluster of this scheduler (tcp://host:8786); needs the "
+        '"hybridplan[dask]" extra',
+    )
+    where.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per CPU; 1 plans in this process)",
+    )
     demo = commands.add_parser("demo", help="plan the paper benchmark on its defaults")
-    for sub in (run, demo):
+    for sub in (run, many, demo):
         sub.add_argument("--out", required=True, type=Path, help="directory for the outputs")
         sub.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
         sub.add_argument(
@@ -152,6 +208,48 @@ def _figures(scenario: Scenario, result: PlanResult, out: Path, deg: bool) -> li
     return written
 
 
+def _configured(scenario: Scenario, seed: int | None, refine: bool) -> Scenario:
+    """``scenario`` with ``--seed`` and ``--no-refine`` applied to its configuration."""
+    config = scenario.config
+    if seed is not None:
+        config = dataclasses.replace(config, seed=seed)
+    if not refine:
+        config = dataclasses.replace(config, refine="none")
+    return dataclasses.replace(scenario, config=config)
+
+
+def _plan(scenario: Scenario, quiet: bool) -> PlanResult:
+    """Plan ``scenario`` here, with progress bars."""
+    progress = _Progress(scenario.config, quiet)
+    try:
+        return plan(
+            scenario.via,
+            scenario.obstacles,
+            limits=scenario.limits,
+            robot=scenario.robot,
+            config=scenario.config,
+            links=scenario.links,
+            callback=progress.swarm,
+            refine_callback=progress.refined,
+        )
+    finally:
+        progress.close()
+
+
+def write_outputs(scenario: Scenario, result: PlanResult, out: Path, rate: float) -> list[Path]:
+    """Write ``result.json``, ``trajectory.csv`` (at ``rate`` Hz) and the PNG plots of a plan
+    of ``scenario`` into ``out`` (created if missing); return the paths written."""
+    out.mkdir(parents=True, exist_ok=True)
+    names = scenario.joint_names
+    # A prismatic joint's positions are metres in any file: degrees only for all-revolute arms.
+    units = "rad" if scenario.robot.prismatic.any() else scenario.units
+    return [
+        export.write_result_json(out / "result.json", result, names),
+        export.write_csv(out / "trajectory.csv", result.trajectory, rate, units, names),
+        *_figures(scenario, result, out, units == "deg"),
+    ]
+
+
 def run(
     scenario: Scenario,
     out: Path,
@@ -161,34 +259,9 @@ def run(
     quiet: bool = False,
 ) -> int:
     """Plan ``scenario``, write the outputs into ``out`` and return the exit code."""
-    config = scenario.config
-    if seed is not None:
-        config = dataclasses.replace(config, seed=seed)
-    if not refine:
-        config = dataclasses.replace(config, refine="none")
-    progress = _Progress(config, quiet)
-    try:
-        result = plan(
-            scenario.via,
-            scenario.obstacles,
-            limits=scenario.limits,
-            robot=scenario.robot,
-            config=config,
-            links=scenario.links,
-            callback=progress.swarm,
-            refine_callback=progress.refined,
-        )
-    finally:
-        progress.close()
-    out.mkdir(parents=True, exist_ok=True)
-    names = scenario.joint_names
-    # A prismatic joint's positions are metres in any file: degrees only for all-revolute arms.
-    units = "rad" if scenario.robot.prismatic.any() else scenario.units
-    written = [
-        export.write_result_json(out / "result.json", result, names),
-        export.write_csv(out / "trajectory.csv", result.trajectory, rate, units, names),
-        *_figures(scenario, result, out, units == "deg"),
-    ]
+    scenario = _configured(scenario, seed, refine)
+    result = _plan(scenario, quiet)
+    written = write_outputs(scenario, result, out, rate)
     if not result.success:
         print(f"hybridplan: {scenario.name}: {result.message}", file=sys.stderr)
         return 1
@@ -205,12 +278,242 @@ def run(
     return 0
 
 
+# --------------------------------------------------------------------------- plan-many
+
+
+@dataclasses.dataclass
+class _Scene:
+    """One file of ``plan-many``: what was read, planned and written."""
+
+    path: Path
+    folder: str  # the name of its output folder under DIR
+    scenario: Scenario | None = None
+    status: str = "invalid"  # ok, infeasible, error or invalid
+    reason: str = ""  # one line, for every status but ok
+    result: PlanResult | None = None
+    seconds: float = math.nan
+    written: bool = False
+
+
+# The summary's columns; summary.csv adds "reason".
+COLUMNS = (
+    "scene",
+    "status",
+    "T [s]",
+    "S2 [rad/s^3]",
+    "front",
+    "clearance [m]",
+    "seconds",
+    "folder",
+)
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+def folder_names(paths: Sequence[Path]) -> list[str]:
+    """One output folder name per file: its stem, then ``<stem>_2``, ``<stem>_3``, ... for later
+    files of the same stem (never another file's own stem)."""
+    stems = [Path(p).stem for p in paths]
+    reserved, used, names = set(stems), set(), []
+    for stem in stems:
+        name, k = stem, 2
+        while name in used or (name != stem and name in reserved):
+            name, k = f"{stem}_{k}", k + 1
+        used.add(name)
+        names.append(name)
+    return names
+
+
+def _read(paths: Sequence[Path], seed: int | None, refine: bool) -> list[_Scene]:
+    scenes = [_Scene(Path(p), name) for p, name in zip(paths, folder_names(paths))]
+    for scene in scenes:
+        try:
+            scene.scenario = _configured(load_scenario(scene.path), seed, refine)
+        except _INVALID as error:
+            # A scenario error names the file first, as the table's first column already does.
+            scene.reason = _one_line(error).removeprefix(f"{scene.path}: ")
+        else:
+            scene.status = ""
+    return scenes
+
+
+def _dask_client_class() -> type:
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InvalidInput(
+            "--scheduler needs Dask's distributed package, which is not installed: "
+            'pip install "hybridplan[dask]"'
+        ) from None
+    return Client
+
+
+def _connect(client_class: type, address: str, stack: contextlib.ExitStack) -> object:
+    try:
+        client = client_class(address)
+    except (OSError, ValueError) as error:
+        raise InvalidInput(
+            f"--scheduler {address}: expected the address of a running Dask scheduler, "
+            f"could not connect: {_one_line(error)}"
+        ) from None
+    stack.callback(client.close)
+    return client
+
+
+def _finish(scene: _Scene, task: TaskResult, out: Path, rate: float) -> None:
+    """Record a finished task and write its outputs (here: workers may not share our disk)."""
+    scene.seconds = task.seconds
+    if not task.ok:
+        error = task.error
+        text = _one_line(error) if isinstance(error, HybridplanError) else None
+        scene.status = "error"
+        scene.reason = text or _one_line(f"{type(error).__name__}: {error}")
+        return
+    scene.result = task.result
+    scene.status = "ok" if task.result.success else "infeasible"
+    if not task.result.success:
+        scene.reason = _one_line(task.result.message)
+    try:
+        write_outputs(scene.scenario, task.result, out / scene.folder, rate)
+    except (OSError, HybridplanError) as error:
+        scene.status, scene.reason = "error", f"writing the outputs failed: {_one_line(error)}"
+    else:
+        scene.written = True
+
+
+def _row(scene: _Scene) -> tuple:
+    """The scene's summary values (None where there is none), in :data:`COLUMNS`' order."""
+    r = scene.result
+    T = S2 = size = clearance = None
+    if r is not None:
+        T, S2 = (float(v) for v in r.front.objectives[r.selected])
+        size = len(r.front)
+        if scene.scenario.obstacles and math.isfinite(r.clearance):
+            clearance = float(r.clearance)
+    seconds = scene.seconds if math.isfinite(scene.seconds) else None
+    folder = scene.folder if scene.written else None
+    return (str(scene.path), scene.status, T, S2, size, clearance, seconds, folder)
+
+
+def _table(scenes: Sequence[_Scene], out: Path) -> str:
+    formats = {2: "{:.4f}", 3: "{:.4g}", 5: "{:.4g}", 6: "{:.2f}"}
+    rows = []
+    for scene in scenes:
+        values = list(_row(scene))
+        if values[7] is not None:
+            values[7] = str(out / values[7])
+        rows.append(
+            ["-" if v is None else formats.get(i, "{}").format(v) for i, v in enumerate(values)]
+        )
+    widths = [max(len(c), *(len(row[i]) for row in rows)) for i, c in enumerate(COLUMNS)]
+    numeric = {2, 3, 4, 5, 6}
+
+    def line(cells: Sequence[str]) -> str:
+        padded = (
+            c.rjust(w) if i in numeric else c.ljust(w)
+            for i, (c, w) in enumerate(zip(cells, widths))
+        )
+        return "  ".join(padded).rstrip()
+
+    return "\n".join([line(COLUMNS), line(["-" * w for w in widths]), *map(line, rows)])
+
+
+def _csv_cell(value: object) -> object:
+    if value is None:
+        return ""
+    return repr(value) if isinstance(value, float) else value
+
+
+def _write_summary(scenes: Sequence[_Scene], path: Path) -> Path:
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([*COLUMNS, "reason"])
+        for scene in scenes:
+            # Full precision, and empty cells where the table prints "-".
+            values = [_csv_cell(v) for v in _row(scene)]
+            writer.writerow([*values, scene.reason])
+    return path
+
+
+def run_many(
+    paths: Sequence[Path],
+    out: Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    seed: int | None = None,
+    refine: bool = True,
+    rate: float = 1000.0,
+    quiet: bool = False,
+) -> int:
+    """Plan every scenario file of ``paths``, write each one's outputs into ``out/<stem>`` and
+    the summary into ``out/summary.csv``; return the exit code.
+
+    The scenes run on the Dask cluster of ``scheduler`` if given, else on a local pool of
+    ``workers`` processes (default: one per CPU, at most one per scene); with one worker they
+    are planned in this process. Distributed over workers, a scenario's own
+    ``planner.parallel`` is set aside by :func:`hybridplan.plan_many` (the scenes already share
+    the workers); in this process it is kept.
+    """
+    start = time.perf_counter()
+    client_class = _dask_client_class() if scheduler is not None else None
+    scenes = _read(paths, seed, refine)
+    valid = [scene for scene in scenes if scene.scenario is not None]
+    with contextlib.ExitStack() as stack:
+        executor: object = None
+        if valid and client_class is not None:
+            executor = _connect(client_class, scheduler, stack)
+        elif valid:
+            processes = min(workers or os.cpu_count() or 1, len(valid))
+            executor = processes if processes > 1 else None
+        out.mkdir(parents=True, exist_ok=True)
+        bar = tqdm(total=len(valid), desc="scenes", unit="scene", disable=True if quiet else None)
+
+        def finished(index: int, task: TaskResult) -> None:
+            _finish(valid[index], task, out, rate)
+            bar.set_postfix_str(f"{valid[index].path.name}: {valid[index].status}")
+            bar.update(1)
+
+        try:
+            plan_many([scene.scenario for scene in valid], executor=executor, callback=finished)
+        finally:
+            bar.close()
+    summary = _write_summary(scenes, out / "summary.csv")
+    if not quiet:
+        counts = ", ".join(
+            f"{sum(s.status == status for s in scenes)} {status}"
+            for status in ("ok", "infeasible", "error", "invalid")
+        )
+        wall = time.perf_counter() - start
+        print(_table(scenes, out))
+        print(f"{len(scenes)} scenes in {wall:.1f} s: {counts}; wrote {summary}", flush=True)
+    for scene in scenes:
+        if scene.status != "ok":
+            print(f"hybridplan: {scene.path}: {scene.status}: {scene.reason}", file=sys.stderr)
+    if any(scene.status == "invalid" for scene in scenes):
+        return 2
+    return 1 if any(scene.status != "ok" for scene in scenes) else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if args.command == "plan-many":
+            return run_many(
+                args.scenes,
+                args.out,
+                scheduler=args.scheduler,
+                workers=args.workers,
+                seed=args.seed,
+                refine=not args.no_refine,
+                rate=args.rate,
+                quiet=args.quiet,
+            )
         scenario = demo_scenario() if args.command == "demo" else load_scenario(args.scene)
         return run(scenario, args.out, args.seed, not args.no_refine, args.rate, args.quiet)
-    except (InvalidInput, NotSupportedYet, OSError) as error:
+    except _INVALID as error:
         print(f"hybridplan: {error}", file=sys.stderr)
         return 2
     except HybridplanError as error:

@@ -314,7 +314,9 @@ class PlannerConfig:
         Dask client the caller owns (and shuts down). Each batch is split in contiguous chunks,
         one per worker; the random draws stay in this process, so the front is the same as
         serial for the same seed. Worth it when an evaluation is slow (obstacles: about 1 ms per
-        candidate); the obstacle-free evaluator is too fast to gain. See ``docs/parallel.md``.
+        candidate); the obstacle-free evaluator is too fast to gain. A result's ``config``
+        keeps a number of processes but not an executor or client (a running resource, not a
+        setting). See ``docs/parallel.md``.
     """
 
     swarm: SwarmConfig = field(default_factory=SwarmConfig)

@@ -18,6 +18,7 @@ rebuilt (:class:`_ProblemHandle`).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import pickle
@@ -33,7 +34,7 @@ from os import PathLike
 
 import numpy as np
 
-from .config import check_parallel, is_dask_client
+from .config import PlannerConfig, check_parallel, is_dask_client
 from .errors import InvalidInput
 from .problem import TrajectoryProblem
 from .result import Evaluation, PlanResult
@@ -190,8 +191,13 @@ def _portable(error: BaseException) -> BaseException:
     return error
 
 
-def run_task(name: str, task: Task) -> TaskResult:
-    """Plan one task where this runs (a worker); errors are caught into the result."""
+def run_task(name: str, task: Task, serial_swarm: bool = False) -> TaskResult:
+    """Plan one task where this runs (a worker); errors are caught into the result.
+
+    ``serial_swarm`` evaluates the task's swarm in this process whatever its
+    ``config.parallel`` says: on a worker, the workers already are the parallelism (and Dask's
+    daemonic worker processes cannot start a pool of their own).
+    """
     from .planner import plan
     from .scenario import Scenario, load_scenario
 
@@ -200,9 +206,9 @@ def run_task(name: str, task: Task) -> TaskResult:
         if isinstance(task, (str, PathLike)):
             task = load_scenario(task)
         if isinstance(task, Scenario):
-            result = plan(
-                task.via,
-                task.obstacles,
+            kwargs = dict(
+                via=task.via,
+                obstacles=task.obstacles,
                 limits=task.limits,
                 robot=task.robot,
                 config=task.config,
@@ -210,7 +216,10 @@ def run_task(name: str, task: Task) -> TaskResult:
             )
         else:
             kwargs = {k: v for k, v in task.items() if k != "name"}
-            result = plan(**kwargs)
+        config = kwargs.get("config")
+        if serial_swarm and isinstance(config, PlannerConfig) and config.parallel is not None:
+            kwargs["config"] = dataclasses.replace(config, parallel=None)
+        result = plan(**kwargs)
     except Exception as error:
         text = traceback.format_exc()
         return TaskResult(name, None, _portable(error), text, time.perf_counter() - start)
@@ -235,7 +244,9 @@ def plan_many(
     executor : None, int, concurrent.futures.Executor or dask.distributed.Client
         ``None`` plans serially in this process; an integer starts a process pool of that size
         for the call; an executor or a Dask client (owned, and shut down, by the caller) runs one
-        task per call. With Dask, a task whose worker dies is retried on another worker.
+        task per call. With Dask, a task whose worker dies is retried on another worker. On an
+        executor each task's swarm runs serially in its worker (a task's ``config.parallel``
+        is set aside; the results do not depend on it).
     callback : callable, optional
         ``callback(index, task_result)`` in this process as each task ends (in completion
         order): progress on long runs.
@@ -258,7 +269,7 @@ def plan_many(
         return results
     pool, _, owned = resolve_executor(executor)
     try:
-        futures = {pool.submit(run_task, names[i], task): i for i, task in enumerate(tasks)}
+        futures = {pool.submit(run_task, names[i], task, True): i for i, task in enumerate(tasks)}
         for future in as_completed(futures):
             i = futures[future]
             try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
@@ -152,11 +153,20 @@ def plan(
         evaluations=archive.evaluations,
         seed=config.seed,
         clearance=float(front.clearance[selected]),
-        config=config,
+        config=_recorded(config),
         refinements=records,
         swarm_front=swarm_front,
         swarm_metrics=swarm_metrics,
     )
+
+
+def _recorded(config: PlannerConfig) -> PlannerConfig:
+    """The configuration a result keeps: a caller's executor or Dask client is a running
+    resource, not a setting (the front does not depend on it), and would make the result
+    unpicklable; a number of processes is kept."""
+    if config.parallel is None or isinstance(config.parallel, (int, np.integer)):
+        return config
+    return dataclasses.replace(config, parallel=None)
 
 
 def assemble(problem: TrajectoryProblem, X: np.ndarray) -> tuple[Front, int, Metrics, bool, str]:

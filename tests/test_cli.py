@@ -3,7 +3,8 @@
 Most runs call :func:`hybridplan.cli.main` in-process; one goes through ``python -m
 hybridplan.cli`` and one through the installed console script. The outputs are checked against
 independent computations: the CSV against the spline rebuilt from result.json (and against a
-re-plan through the API), its grid against the rate, PNGs by their signature.
+re-plan through the API), its grid against the rate, PNGs by their signature; ``plan-many``'s
+against ``plan`` on the same file, and its local pool against a Dask cluster.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import csv
 import io
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -24,7 +26,7 @@ import pytest
 
 import hybridplan as hp
 from hybridplan import paper
-from hybridplan.cli import main
+from hybridplan.cli import folder_names, main
 from hybridplan.scenario import load_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -362,3 +364,268 @@ def test_console_script(scenes, tmp_path):
     assert done.stdout == "" and done.stderr == ""
     for name in OUTPUTS:
         assert (tmp_path / name).is_file(), name
+
+
+# --- plan-many -----------------------------------------------------------------------------
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+LAST_VIA = {"paper": [55, 35, 30, 10, 70, 25], "copy": [120, 60, 60, 100, 40, 90]}
+SUMMARY = ["scene", "status", "T [s]", "S2 [rad/s^3]", "front", "clearance [m]", "seconds"]
+SUMMARY += ["folder", "reason"]
+
+
+def small_example(name: str) -> str:
+    """examples/scenarios/<name>.toml with a swarm of 10 for 3 iterations and no refinement."""
+    text = (EXAMPLES / f"{name}.toml").read_text()
+    for key, value in {"size": 10, "iterations": 3, "repository": 10}.items():
+        text, count = re.subn(rf"^{key} = \d+", f"{key} = {value}", text, flags=re.M)
+        assert count == 1, key
+    text, count = re.subn(r'^refine = "\w+"', 'refine = "none"', text, flags=re.M)
+    assert count == 1
+    return text
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory) -> dict[str, Path]:
+    """The paper benchmark, scene (c) (three obstacles) and, under other/ with the same stem as
+    the first, the benchmark ending at scene (c)'s last via-point (to tell their folders
+    apart)."""
+    root = tmp_path_factory.mktemp("batch")
+    (root / "other").mkdir()
+    files = {
+        "paper": root / "paper.toml",
+        "scene_c": root / "scene_c.toml",
+        "copy": root / "other" / "paper.toml",
+    }
+    files["paper"].write_text(small_example("paper"))
+    files["scene_c"].write_text(small_example("scene_c"))
+    old, new = "q = [55, 35, 30, 10, 70, 25]", "q = [120, 60, 60, 100, 40, 90]"
+    assert files["paper"].read_text().count(old) == 1
+    files["copy"].write_text(files["paper"].read_text().replace(old, new))
+    return files
+
+
+FOLDERS = {"paper": "paper", "scene_c": "scene_c", "copy": "paper_2"}
+
+
+def plan_many_args(files, out: Path, *extra: str) -> list[str]:
+    return ["plan-many", *map(str, files), "--out", str(out), "--rate", str(RATE), *extra]
+
+
+@pytest.fixture(scope="module")
+def pooled(batch, tmp_path_factory) -> Run:
+    """The three scenes on a local pool of two processes, seed 2."""
+    out = tmp_path_factory.mktemp("pooled") / "out"
+    return run_main(*plan_many_args(batch.values(), out, "--workers", "2", "--seed", "2"))
+
+
+def read_summary(out: Path) -> list[dict[str, str]]:
+    with (out / "summary.csv").open(newline="") as f:
+        reader = csv.DictReader(f)
+        assert reader.fieldnames == SUMMARY
+        return list(reader)
+
+
+def test_plan_many_writes_one_folder_per_scene(pooled):
+    assert pooled.code == 0, pooled.stderr
+    assert pooled.stderr == ""  # no failures, no progress bar (stderr is not a terminal)
+    folders = sorted(p.name for p in pooled.out.iterdir() if p.is_dir())
+    assert folders == sorted(FOLDERS.values())
+    for folder in folders:
+        for name in OUTPUTS:
+            assert (pooled.out / folder / name).is_file(), (folder, name)
+        assert_png(pooled.out / folder / "joints.png")
+        data = json.loads((pooled.out / folder / "result.json").read_text())
+        assert data["success"] is True and data["seed"] == 2
+        assert data["refinements"] == []  # refine = "none" in the files
+    assert_png(pooled.out / "scene_c" / "clearance.png")  # the only scene with obstacles
+    assert not (pooled.out / "paper" / "clearance.png").exists()
+
+
+def test_duplicate_stems_get_distinct_folders(pooled):
+    for key in ("paper", "copy"):
+        _, rows = read_csv(pooled.out / FOLDERS[key] / "trajectory.csv")
+        assert np.allclose(rows[-1, 1:7], LAST_VIA[key]), key  # each file's own last via-point
+
+
+def test_folder_names_suffix_repeated_stems():
+    names = folder_names([Path("a/x.toml"), Path("b/x.toml"), Path("x_2.toml"), Path("y.toml")])
+    # x_2 belongs to the file of that stem, so the second x skips it.
+    assert names == ["x", "x_3", "x_2", "y"]
+    assert folder_names([Path("s.toml")] * 3) == ["s", "s_2", "s_3"]
+
+
+def test_plan_many_summary_matches_each_result(pooled, batch):
+    rows = read_summary(pooled.out)
+    assert [row["scene"] for row in rows] == [str(p) for p in batch.values()]
+    assert [row["folder"] for row in rows] == [FOLDERS[k] for k in batch]
+    for row in rows:
+        assert row["status"] == "ok" and row["reason"] == ""
+        data = json.loads((pooled.out / row["folder"] / "result.json").read_text())
+        objectives = data["front"]["objectives"]
+        assert [float(row["T [s]"]), float(row["S2 [rad/s^3]"])] == objectives[data["selected"]]
+        assert int(row["front"]) == len(objectives)
+        assert float(row["seconds"]) > 0
+        if row["folder"] == "scene_c":
+            assert float(row["clearance [m]"]) == data["clearance"]
+        else:
+            assert row["clearance [m]"] == ""  # no obstacles
+        # The printed table names the scene and its folder.
+        assert str(batch["scene_c"]) in pooled.stdout
+        assert str(pooled.out / row["folder"]) in pooled.stdout
+    assert f"wrote {pooled.out / 'summary.csv'}" in pooled.stdout
+
+
+def test_plan_many_writes_what_plan_writes(pooled, batch, tmp_path):
+    args = ["plan", str(batch["scene_c"]), "--out", str(tmp_path), "--rate", str(RATE)]
+    single = run_main(*args, "--seed", "2", "--quiet")
+    assert single.code == 0, single.stderr
+    many = pooled.out / "scene_c"
+    assert (many / "trajectory.csv").read_bytes() == (tmp_path / "trajectory.csv").read_bytes()
+    ours = json.loads((many / "result.json").read_text())
+    theirs = single.result()
+    for key in ("front", "selected", "trajectory", "metrics", "clearance", "config"):
+        assert ours[key] == theirs[key], key
+
+
+def test_scheduler_gives_the_same_outputs_as_the_local_pool(pooled, batch, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        args = plan_many_args(batch.values(), tmp_path / "out", "--seed", "2", "--quiet")
+        run = run_main(*args, "--scheduler", cluster.scheduler_address)
+    assert run.code == 0, run.stderr
+    assert run.stdout == ""
+    ours, theirs = read_summary(run.out), read_summary(pooled.out)
+    drop = ("seconds",)  # wall time, the one column that may differ
+    assert [{k: v for k, v in r.items() if k not in drop} for r in ours] == [
+        {k: v for k, v in r.items() if k not in drop} for r in theirs
+    ]
+    for folder in FOLDERS.values():
+        a, b = run.out / folder, pooled.out / folder
+        assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
+        front_a = json.loads((a / "result.json").read_text())["front"]
+        assert front_a == json.loads((b / "result.json").read_text())["front"]
+
+
+@pytest.fixture(scope="module")
+def infeasible_file(scenes) -> Path:
+    return scenes["infeasible"]  # name "too_fast", every interval at most 0.1 s
+
+
+def test_an_invalid_file_among_valid_ones_exits_2(batch, infeasible_file, tmp_path):
+    missing = tmp_path / "missing.toml"
+    broken = tmp_path / "broken.toml"
+    broken.write_text(batch["paper"].read_text().replace("velocity =", "velocty ="))
+    files = [batch["paper"], missing, infeasible_file, broken]
+    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1"))
+    assert run.code == 2  # an invalid file wins over an infeasible scene (1)
+    rows = read_summary(run.out)
+    assert [row["status"] for row in rows] == ["ok", "invalid", "infeasible", "invalid"]
+    assert [row["folder"] for row in rows] == ["paper", "", "infeasible", ""]
+    for name in OUTPUTS:  # the other scenes are still planned and written
+        assert (run.out / "paper" / name).is_file()
+        assert (run.out / "infeasible" / name).is_file()
+    assert not (run.out / "missing").exists() and not (run.out / "broken").exists()
+    assert json.loads((run.out / "infeasible" / "result.json").read_text())["success"] is False
+    # One line per failure on stderr, in the order of the files, each with its reason.
+    lines = run.stderr.splitlines()
+    expected = [
+        (missing, "invalid", "No such file"),
+        (infeasible_file, "infeasible", "no feasible trajectory"),
+        (broken, "invalid", "limits.velocty: unknown key"),
+    ]
+    assert len(lines) == len(expected), run.stderr
+    for line, (path, status, reason) in zip(lines, expected):
+        assert line.startswith(f"hybridplan: {path}: {status}: "), line
+        assert reason in line
+    assert "No such file" in rows[1]["reason"] and "velocty" in rows[3]["reason"]
+    assert "-" in run.stdout.splitlines()[3]  # the table marks what a missing file lacks
+
+
+def test_an_infeasible_scene_exits_1_and_quiet_prints_only_the_reason(
+    batch, infeasible_file, tmp_path
+):
+    files = [infeasible_file, batch["paper"]]
+    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1", "--quiet"))
+    assert run.code == 1
+    assert run.stdout == ""
+    reason = one_line_reason(run)
+    assert reason.startswith(f"hybridplan: {infeasible_file}: infeasible: no feasible trajectory")
+    assert [row["status"] for row in read_summary(run.out)] == ["infeasible", "ok"]
+
+
+def test_a_scene_that_raises_is_an_error_and_the_others_go_on(batch, tmp_path, monkeypatch):
+    real_plan = hp.planner.plan
+
+    def plan_or_fail(via, *args, **kwargs):
+        if np.allclose(np.rad2deg(via[-1]), LAST_VIA["copy"]):
+            raise ZeroDivisionError("a bug while planning")
+        return real_plan(via, *args, **kwargs)
+
+    # --workers 1 plans in this process, where the patch applies.
+    monkeypatch.setattr(hp.planner, "plan", plan_or_fail)
+    files = [batch["copy"], batch["paper"]]  # folders "paper" and "paper_2", in this order
+    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1"))
+    assert run.code == 1
+    rows = read_summary(run.out)
+    assert [row["status"] for row in rows] == ["error", "ok"]
+    assert rows[0]["reason"] == "ZeroDivisionError: a bug while planning"
+    assert rows[0]["folder"] == "" and not (run.out / "paper").exists()
+    assert rows[1]["folder"] == "paper_2" and (run.out / "paper_2" / "result.json").is_file()
+    assert one_line_reason(run).endswith(": error: ZeroDivisionError: a bug while planning")
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_counts_the_scenes_on_a_terminal(batch, tmp_path):
+    stderr = _Terminal()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(stderr):
+        code = main(plan_many_args([batch["paper"]], tmp_path / "out"))
+    assert code == 0
+    assert "scenes" in stderr.getvalue() and "1/1" in stderr.getvalue()
+
+
+@pytest.mark.parametrize("workers", ["0", "-2", "x"])
+def test_bad_workers_exits_2(batch, tmp_path, workers, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(plan_many_args([batch["paper"]], tmp_path / "out", "--workers", workers))
+    assert exit_info.value.code == 2
+    reason = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--workers" in reason and repr(workers) in reason
+    assert not (tmp_path / "out").exists()
+
+
+def test_workers_and_scheduler_exclude_each_other(batch, tmp_path, capsys):
+    args = plan_many_args([batch["paper"]], tmp_path / "out", "--workers", "2")
+    with pytest.raises(SystemExit) as exit_info:
+        main([*args, "--scheduler", "tcp://127.0.0.1:8786"])
+    assert exit_info.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_scheduler_without_distributed_exits_2(batch, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    args = plan_many_args([batch["paper"]], tmp_path / "out", "--scheduler", "tcp://x:8786")
+    run = run_main(*args)
+    assert run.code == 2
+    assert 'pip install "hybridplan[dask]"' in one_line_reason(run)
+    assert run.stdout == "" and not run.out.exists()
+
+
+def test_unreachable_scheduler_exits_2(batch, tmp_path):
+    pytest.importorskip("distributed")
+    import dask
+
+    address = "tcp://127.0.0.1:1"  # nothing listens on port 1
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        run = run_main(*plan_many_args([batch["paper"]], tmp_path / "out", "--scheduler", address))
+    assert run.code == 2
+    reason = one_line_reason(run)
+    assert reason.startswith(f"hybridplan: --scheduler {address}: ") and "connect" in reason
+    assert not run.out.exists()

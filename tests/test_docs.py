@@ -57,5 +57,8 @@ def test_shell_commands_name_real_options_and_files(words):
         args = _parser().parse_args(words[1:])
         if args.command == "plan":
             assert (ROOT / args.scene).is_file(), args.scene
+        if args.command == "plan-many":
+            for scene in args.scenes:
+                assert (ROOT / scene).is_file(), scene
     elif words[1] not in ("-m",):
         assert (ROOT / words[1]).is_file(), words[1]
