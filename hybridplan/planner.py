@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
@@ -13,6 +14,7 @@ from .collision import CollisionChecker
 from .config import BoundaryConditions, Limits, PlannerConfig
 from .errors import InvalidInput
 from .geometry import LinkBox, as_obstacles, puma560_link_boxes
+from .parallel import batch_evaluator
 from .pareto import fuzzy_select, hypervolume_2d, nondominated_mask, spacing, spread
 from .problem import TrajectoryProblem
 from .refine import Refinement, Refiner, refine_front
@@ -104,16 +106,17 @@ def plan(
     )
     rng = np.random.default_rng(config.seed)
     setup = time.perf_counter()
-    archive = cmopso.run(
-        problem.evaluate,
-        problem.lower,
-        problem.upper,
-        config.swarm,
-        rng,
-        problem.reference_point,
-        callback,
-        problem.time_scaled_copies if config.swarm.time_scaling else None,
-    )
+    with batch_evaluator(problem, config.parallel) as evaluate:
+        archive = cmopso.run(
+            evaluate,
+            problem.lower,
+            problem.upper,
+            config.swarm,
+            rng,
+            problem.reference_point,
+            callback,
+            problem.time_scaled_copies if config.swarm.time_scaling else None,
+        )
     swarm_done = time.perf_counter()
     front, selected, metrics, success, message = assemble(problem, archive.X)
     swarm_front, swarm_metrics, records = None, None, ()
@@ -150,11 +153,20 @@ def plan(
         evaluations=archive.evaluations,
         seed=config.seed,
         clearance=float(front.clearance[selected]),
-        config=config,
+        config=_recorded(config),
         refinements=records,
         swarm_front=swarm_front,
         swarm_metrics=swarm_metrics,
     )
+
+
+def _recorded(config: PlannerConfig) -> PlannerConfig:
+    """The configuration a result keeps: a caller's executor or Dask client is a running
+    resource, not a setting (the front does not depend on it), and would make the result
+    unpicklable; a number of processes is kept."""
+    if config.parallel is None or isinstance(config.parallel, (int, np.integer)):
+        return config
+    return dataclasses.replace(config, parallel=None)
 
 
 def assemble(problem: TrajectoryProblem, X: np.ndarray) -> tuple[Front, int, Metrics, bool, str]:
