@@ -223,12 +223,7 @@ def _plan(scenario: Scenario, quiet: bool) -> PlanResult:
     progress = _Progress(scenario.config, quiet)
     try:
         return plan(
-            scenario.via,
-            scenario.obstacles,
-            limits=scenario.limits,
-            robot=scenario.robot,
-            config=scenario.config,
-            links=scenario.links,
+            **scenario.plan_arguments(),
             callback=progress.swarm,
             refine_callback=progress.refined,
         )

@@ -206,14 +206,7 @@ def run_task(name: str, task: Task, serial_swarm: bool = False) -> TaskResult:
         if isinstance(task, (str, PathLike)):
             task = load_scenario(task)
         if isinstance(task, Scenario):
-            kwargs = dict(
-                via=task.via,
-                obstacles=task.obstacles,
-                limits=task.limits,
-                robot=task.robot,
-                config=task.config,
-                links=task.links,
-            )
+            kwargs = task.plan_arguments()
         else:
             kwargs = {k: v for k, v in task.items() if k != "name"}
         config = kwargs.get("config")

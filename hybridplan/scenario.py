@@ -66,8 +66,7 @@ class ScenarioError(InvalidInput):
 class Scenario:
     """A planning task read from a scenario file, in the API's units (SI, radians).
 
-    ``hp.plan(s.via, s.obstacles, limits=s.limits, robot=s.robot, config=s.config,
-    links=s.links)`` plans it.
+    ``hp.plan(**s.plan_arguments())`` plans it.
 
     Attributes
     ----------
@@ -101,6 +100,18 @@ class Scenario:
     units: str
     joint_names: tuple[str, ...]
     source: Path | None
+
+    def plan_arguments(self) -> dict[str, Any]:
+        """The scenario as :func:`hybridplan.plan` keyword arguments (``via``, ``obstacles``,
+        ``limits``, ``robot``, ``config``, ``links``)."""
+        return dict(
+            via=self.via,
+            obstacles=self.obstacles,
+            limits=self.limits,
+            robot=self.robot,
+            config=self.config,
+            links=self.links,
+        )
 
 
 def load_scenario(path: str | PathLike[str]) -> Scenario:
