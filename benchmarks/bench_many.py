@@ -13,8 +13,15 @@ cluster start-up are timed apart. Every mode's fronts are checked to equal the s
 
 Part 2, one large swarm: scene (c) on the default swarm (100 x 50) with
 ``PlannerConfig(parallel=...)``: serial, the process pool, the Dask cluster; the swarm stage's
-wall time and whether the front equals the serial one. Needs ``pip install ".[dask]"``. Not a
-test.
+wall time and whether the front equals the serial one.
+
+Part 3, the refinement on workers: every member refined (``refine="all"``: each member's solve
+and the two anchors one call per worker, the gap fillers in this process) on the obstacle-free
+benchmark (default swarm) and on scene (c) (swarm 50 x 20); serial, the process pool, the Dask
+cluster; the refinement stage's wall time and whether the refined front and every solve's record
+equal the serial ones.
+
+Needs ``pip install ".[dask]"``. Not a test.
 """
 
 from __future__ import annotations
@@ -135,6 +142,50 @@ def print_swarm(rows: list[dict], swarm: hp.SwarmConfig) -> None:
         )
 
 
+def refine_row(label: str, scene: str, config: hp.PlannerConfig, reference: dict | None) -> dict:
+    via, obstacles = paper.via(), []
+    if scene != "free":
+        via, obstacles = paper.obstacle_scene(scene)
+    start = time.perf_counter()
+    result = hp.plan(via, obstacles, limits=paper.limits(), config=config)
+    wall = time.perf_counter() - start
+    same = True
+    if reference is not None:
+        before = reference["result"]
+        same = same_fronts(result, before) and all(
+            np.array_equal(x.intervals, y.intervals) and x.status == y.status
+            for x, y in zip(result.refinements, before.refinements, strict=True)
+        )
+    return dict(
+        scene=scene,
+        mode=label,
+        wall=wall,
+        swarm=result.timings["swarm"],
+        refinement=result.timings["refinement"],
+        solves=len(result.refinements),
+        same=same,
+        result=result,
+    )
+
+
+def print_refine(rows: list[dict]) -> None:
+    print('\nPart 3: one plan, every member refined (refine="all"), PlannerConfig(parallel=...)')
+    header = (
+        f"{'scene':<6} {'parallel':<22} {'solves':>6} {'plan s':>8} {'swarm s':>8} "
+        f"{'refine s':>8} {'s/solve':>8} {'speed-up':>8} {'same':>5}"
+    )
+    print(header)
+    print("-" * len(header))
+    base = {}
+    for r in rows:
+        base.setdefault(r["scene"], r["refinement"])
+        print(
+            f"{r['scene']:<6} {r['mode']:<22} {r['solves']:>6} {r['wall']:>8.2f} "
+            f"{r['swarm']:>8.2f} {r['refinement']:>8.2f} {r['refinement'] / r['solves']:>8.3f} "
+            f"{base[r['scene']] / r['refinement']:>8.2f} {'yes' if r['same'] else 'NO':>5}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny settings (CI smoke run)")
@@ -143,10 +194,13 @@ def main() -> None:
     args = parser.parse_args()
     if args.quick:
         count, small, large = 2, hp.SwarmConfig(size=10, repository=10, iterations=2), None
+        # (scene, swarm) of part 3
+        refined = [("free", small), ("c", hp.SwarmConfig(size=6, repository=6, iterations=2))]
     else:
         count = args.tasks
         small = hp.SwarmConfig(size=50, repository=50, iterations=20)
         large = hp.SwarmConfig()
+        refined = [("free", large), ("c", small)]
     workers = args.workers
     print(f"machine: {os.cpu_count()} cores; {workers} workers per parallel mode")
     task_list = tasks(count, small)
@@ -187,6 +241,19 @@ def main() -> None:
                     config = dataclasses.replace(base, parallel=parallel)
                     swarm_rows.append(swarm_row(label, config, reference))
                 print_swarm(swarm_rows, large)
+
+            refine_rows = []
+            for scene, swarm in refined:
+                base = hp.PlannerConfig(
+                    swarm=swarm, interval_bounds=paper.INTERVAL_BOUNDS, refine="all"
+                )
+                reference = refine_row("None (serial)", scene, base, None)
+                refine_rows.append(reference)
+                for label, parallel in ((f"{workers} processes", workers), ("dask client", client)):
+                    config = dataclasses.replace(base, parallel=parallel)
+                    refine_rows.append(refine_row(label, scene, config, reference))
+            print_refine(refine_rows)
+            rows.extend(refine_rows)
     if not all(r["same"] for r in rows):
         raise SystemExit("a parallel mode gave a different front from serial")
 

@@ -309,14 +309,16 @@ class PlannerConfig:
         Also keep non-neighbouring link boxes apart (off by default, as in the paper). The
         clearance then certifies the obstacle distance and half of the self distance.
     parallel : None, int, concurrent.futures.Executor or dask.distributed.Client
-        Where the swarm's batches are evaluated: ``None`` in this process (the default); an
-        integer ``n >= 1``, on ``n`` worker processes started for the run; or on an executor or
-        Dask client the caller owns (and shuts down). Each batch is split in contiguous chunks,
-        one per worker; the random draws stay in this process, so the front is the same as
-        serial for the same seed. Worth it when an evaluation is slow (obstacles: about 1 ms per
-        candidate); the obstacle-free evaluator is too fast to gain. A result's ``config``
-        keeps a number of processes but not an executor or client (a running resource, not a
-        setting). See ``docs/parallel.md``.
+        Where the swarm's batches are evaluated and the refinement's solves run: ``None`` in
+        this process (the default); an integer ``n >= 1``, on ``n`` worker processes started
+        for the run; or on an executor or Dask client the caller owns (and shuts down). Each
+        batch is split in contiguous chunks, one per worker, and each member's refinement solve
+        (and each anchor) is one call; the random draws stay in this process and the gap
+        fillers run here, so the front is the same as serial for the same seed. Worth it when
+        an evaluation is slow (obstacles: about 1 ms per candidate) and for ``refine="all"``;
+        the obstacle-free swarm is too fast to gain. A result's ``config`` keeps a number of
+        processes but not an executor or client (a running resource, not a setting). See
+        ``docs/parallel.md``.
     """
 
     swarm: SwarmConfig = field(default_factory=SwarmConfig)

@@ -4,16 +4,18 @@ Both run on any ``concurrent.futures.Executor`` (a process pool, a thread pool) 
 ``dask.distributed.Client`` (through its executor interface), so the same code serves one
 machine and a cluster:
 
-- :func:`batch_evaluator` (``PlannerConfig(parallel=...)``) splits each batch the swarm
-  evaluates into contiguous chunks, one per worker. Only the evaluation moves: every random draw
-  stays with the swarm in the calling process, and a candidate's evaluation does not depend on
-  the other candidates of its batch, so the front is the same as serial, bit for bit.
+- :func:`workers` (``PlannerConfig(parallel=...)``) splits each batch the swarm evaluates into
+  contiguous chunks, one per worker, and hands out the refinement's member solves one per call.
+  Only the evaluations and the solves move: every random draw stays with the swarm in the
+  calling process, a candidate's evaluation does not depend on the other candidates of its
+  batch, and a solve does not depend on the solves before it, so the front is the same as
+  serial, bit for bit.
 - :func:`plan_many` plans a list of tasks, one task per worker call, and returns their results
   in order; a task that raises leaves its error in its own slot.
 
-The problem travels to the workers once per process, not once per batch: a chunk carries the
-pickled problem and its content hash, and each worker process keeps the problems it has
-rebuilt (:class:`_ProblemHandle`).
+The problem travels to the workers once per process, not once per batch: a call carries the
+pickled problem and its content hash, and each worker process keeps the problems (and
+refiners) it has rebuilt (:class:`_ProblemHandle`).
 """
 
 from __future__ import annotations
@@ -34,9 +36,10 @@ from os import PathLike
 
 import numpy as np
 
-from .config import PlannerConfig, check_parallel, is_dask_client
+from .config import PlannerConfig, RefineConfig, check_parallel, is_dask_client
 from .errors import InvalidInput
 from .problem import TrajectoryProblem
+from .refine import Job, Refinement, Refiner, run_job
 from .result import Evaluation, PlanResult
 
 # --------------------------------------------------------------------------- executors
@@ -66,13 +69,28 @@ def _dask_threads(client: object) -> int:
     return max(1, sum(client.nthreads().values()))
 
 
-# --------------------------------------------------------------------------- batch evaluation
+# --------------------------------------------------------------------------- workers
 
-# Per process: problems rebuilt from a handle, by (content hash, thread). Threads of a thread
-# pool each get their own copy, since the collision checker's warm-start state is per object.
-_PROBLEMS: OrderedDict[tuple[str, int], TrajectoryProblem] = OrderedDict()
-_PROBLEMS_KEPT = 8
-_PROBLEMS_LOCK = threading.Lock()
+# Per process: problems and refiners rebuilt from a handle, by (content hash, thread[, refine
+# config]). Threads of a thread pool each get their own copies, since the collision checker's
+# warm-start state and CasADi's functions are per object.
+_BUILT: OrderedDict[tuple, TrajectoryProblem | Refiner] = OrderedDict()
+_BUILT_KEPT = 8
+_BUILT_LOCK = threading.Lock()
+
+
+def _cached(key: tuple, build: Callable[[], object]) -> object:
+    with _BUILT_LOCK:
+        found = _BUILT.get(key)
+        if found is not None:
+            _BUILT.move_to_end(key)
+            return found
+    value = build()
+    with _BUILT_LOCK:
+        _BUILT[key] = value
+        while len(_BUILT) > _BUILT_KEPT:
+            _BUILT.popitem(last=False)
+    return value
 
 
 class _ProblemHandle:
@@ -84,51 +102,77 @@ class _ProblemHandle:
 
     def problem(self) -> TrajectoryProblem:
         key = (self.token, threading.get_ident())
-        with _PROBLEMS_LOCK:
-            found = _PROBLEMS.get(key)
-            if found is not None:
-                _PROBLEMS.move_to_end(key)
-                return found
-        problem = pickle.loads(self.payload)
-        with _PROBLEMS_LOCK:
-            _PROBLEMS[key] = problem
-            while len(_PROBLEMS) > _PROBLEMS_KEPT:
-                _PROBLEMS.popitem(last=False)
-        return problem
+        return _cached(key, lambda: pickle.loads(self.payload))
+
+    def refiner(self, config: RefineConfig) -> Refiner:
+        """A :class:`Refiner` on this worker's copy of the problem (its symbolic spline and
+        solvers are reused by the later solves of the same run)."""
+        key = (self.token, threading.get_ident(), config)
+        return _cached(key, lambda: Refiner(self.problem(), config))
 
 
 def _evaluate_rows(handle: _ProblemHandle, X: np.ndarray) -> Evaluation:
     return handle.problem().evaluate(X)
 
 
-class BatchEvaluator:
-    """``problem.evaluate`` with each batch split over ``workers`` calls of ``executor``."""
+def _run_job(handle: _ProblemHandle, config: RefineConfig, job: Job) -> Refinement:
+    return run_job(handle.refiner(config), job)
+
+
+class Workers:
+    """An executor working on one problem: ``evaluate`` is ``problem.evaluate`` with each batch
+    split over ``workers`` calls; ``run_jobs`` solves refinement jobs one per call."""
 
     def __init__(self, problem: TrajectoryProblem, executor: Executor, workers: int) -> None:
+        self.problem = problem
         self.executor = executor
         self.workers = int(workers)
         self._handle = _ProblemHandle(problem)
 
-    def __call__(self, X: object) -> Evaluation:
+    def evaluate(self, X: object) -> Evaluation:
         X = np.asarray(X, dtype=float)
         pieces = max(1, min(self.workers, X.shape[0] if X.ndim else 1))
         chunks = np.array_split(X, pieces) if X.ndim == 2 else [X]
         futures = [self.executor.submit(_evaluate_rows, self._handle, c) for c in chunks]
         return Evaluation.concatenate([f.result() for f in futures])
 
+    def run_jobs(
+        self,
+        refiner: Refiner,
+        jobs: Sequence[Job],
+        callback: Callable[[Refinement], None] | None = None,
+    ) -> list[Refinement]:
+        """:func:`hybridplan.refine.run_serially` on the workers: the records in the order of
+        ``jobs``; ``callback`` here as each solve ends (in completion order)."""
+        if refiner.problem is not self.problem:
+            raise InvalidInput("the refiner works on another problem than these workers")
+        config = refiner.config
+        futures = {
+            self.executor.submit(_run_job, self._handle, config, job): k
+            for k, job in enumerate(jobs)
+        }
+        done: list[Refinement | None] = [None] * len(jobs)
+        try:
+            for future in as_completed(futures):
+                done[futures[future]] = future.result()
+                if callback is not None:
+                    callback(done[futures[future]])
+        finally:
+            for future in futures:
+                future.cancel()
+        return done
+
 
 @contextmanager
-def batch_evaluator(
-    problem: TrajectoryProblem, parallel: object
-) -> Iterator[Callable[[np.ndarray], Evaluation]]:
-    """The evaluate function for ``PlannerConfig.parallel``: ``problem.evaluate`` itself when
-    ``None``; a pool started here is shut down on exit."""
+def workers(problem: TrajectoryProblem, parallel: object) -> Iterator[Workers | None]:
+    """The :class:`Workers` of ``PlannerConfig.parallel`` for ``problem``, or ``None`` (work
+    in this process) when ``parallel`` is ``None``; a pool started here is shut down on exit."""
     if parallel is None:
-        yield problem.evaluate
+        yield None
         return
-    executor, workers, owned = resolve_executor(parallel)
+    executor, count, owned = resolve_executor(parallel)
     try:
-        yield BatchEvaluator(problem, executor, workers)
+        yield Workers(problem, executor, count)
     finally:
         if owned:
             executor.shutdown(wait=True, cancel_futures=True)

@@ -14,7 +14,7 @@ from .collision import CollisionChecker
 from .config import BoundaryConditions, Limits, PlannerConfig
 from .errors import InvalidInput
 from .geometry import LinkBox, as_obstacles, puma560_link_boxes
-from .parallel import batch_evaluator
+from .parallel import workers
 from .pareto import fuzzy_select, hypervolume_2d, nondominated_mask, spacing, spread
 from .problem import TrajectoryProblem
 from .refine import Refinement, Refiner, refine_front
@@ -106,9 +106,9 @@ def plan(
     )
     rng = np.random.default_rng(config.seed)
     setup = time.perf_counter()
-    with batch_evaluator(problem, config.parallel) as evaluate:
+    with workers(problem, config.parallel) as pool:
         archive = cmopso.run(
-            evaluate,
+            problem.evaluate if pool is None else pool.evaluate,
             problem.lower,
             problem.upper,
             config.swarm,
@@ -117,17 +117,23 @@ def plan(
             callback,
             problem.time_scaled_copies if config.swarm.time_scaling else None,
         )
-    swarm_done = time.perf_counter()
-    front, selected, metrics, success, message = assemble(problem, archive.X)
-    swarm_front, swarm_metrics, records = None, None, ()
-    refined = time.perf_counter()
-    if config.refinement is not None:
-        swarm_front, swarm_metrics = front, metrics
-        refiner = Refiner(problem, config.refinement)
-        X, records = refine_front(
-            refiner, front.intervals, front.objectives, front.violation, selected, refine_callback
-        )
+        swarm_done = time.perf_counter()
+        front, selected, metrics, success, message = assemble(problem, archive.X)
+        swarm_front, swarm_metrics, records = None, None, ()
         refined = time.perf_counter()
+        if config.refinement is not None:
+            swarm_front, swarm_metrics = front, metrics
+            X, records = refine_front(
+                Refiner(problem, config.refinement),
+                front.intervals,
+                front.objectives,
+                front.violation,
+                selected,
+                refine_callback,
+                None if pool is None else pool.run_jobs,
+            )
+            refined = time.perf_counter()
+    if config.refinement is not None:
         # Filtered again, measured again and selected again: refined members can dominate
         # their neighbours, and the anchors widen the front.
         front, selected, metrics, success, message = assemble(problem, X)

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -497,6 +497,7 @@ def refine_front(
     CV: np.ndarray,
     selected: int,
     callback: Callable[[Refinement], None] | None = None,
+    run: RunJobs | None = None,
 ) -> tuple[np.ndarray, tuple[Refinement, ...]]:
     """Refine the members of a front ``X`` ``(m, n_h)`` (objectives ``F``, violations ``CV``)
     as ``refiner.config`` says: every member or only ``selected``, plus the two anchors.
@@ -505,8 +506,14 @@ def refine_front(
     and the gap fillers of ``config.fill_gaps``) and one :class:`Refinement` per solve in that
     order (anchors with ``budget == "none"``, gap fillers with ``budget == "gap"``, whose
     ``before`` is the left neighbour of the gap). ``callback`` gets each record as it is made.
+
+    The member solves and the anchors do not depend on one another: ``run(refiner, jobs,
+    callback)`` solves them (default :func:`run_serially`; :mod:`hybridplan.parallel` spreads
+    them over workers) and returns their records in the order of ``jobs``. The gap fillers
+    follow one at a time here, each placed by the front the solves before it left.
     """
     config = refiner.config
+    run = run_serially if run is None else run
     chosen = range(X.shape[0]) if config.members == "all" else [selected]
     # The new member set and its exact objectives and violations, kept up to date from the
     # records (each carries the exact evaluation of what it returns).
@@ -526,24 +533,58 @@ def refine_front(
             out = np.vstack([out, record.intervals])
             out_F = np.vstack([out_F, record.after])
             out_CV = np.append(out_CV, record.violation_after)
-        if callback is not None:
-            callback(record)
 
-    for i in chosen:
-        note(refiner.refine(X[i]), i)
+    jobs: list[Job] = [("member", X[i]) for i in chosen]
     feasible = np.flatnonzero(CV == 0)
     if config.members == "all" and config.anchors and feasible.size:
         fastest = feasible[np.argmin(F[feasible, 0])]
         smoothest = feasible[np.argmin(F[feasible, 1])]
         for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
-            note(_anchor(refiner, X[index], F[index], float(CV[index]), minimise))
+            jobs.append(("anchor", X[index], F[index], float(CV[index]), minimise))
+    done = run(refiner, jobs, callback)
+    for i, record in zip(chosen, done):
+        note(record, i)
+    for record in done[len(chosen) :]:
+        note(record)
     if config.members == "all":
         for _ in range(config.fill_gaps):
             record = _fill_gap(refiner, out, out_F, out_CV)
             if record is None:
                 break
             note(record)
+            if callback is not None:
+                callback(record)
     return out, tuple(records)
+
+
+# One solve of refine_front that does not depend on the others: ("member", h) refines the
+# member h; ("anchor", h, objectives, violation, minimise) minimises one objective from it.
+Job = tuple
+RunJobs = Callable[[Refiner, Sequence[Job], Callable[[Refinement], None] | None], list[Refinement]]
+
+
+def run_job(refiner: Refiner, job: Job) -> Refinement:
+    """The :class:`Refinement` of one job of :func:`refine_front`."""
+    kind, *args = job
+    if kind == "member":
+        return refiner.refine(*args)
+    if kind == "anchor":
+        return _anchor(refiner, *args)
+    raise InvalidInput(f"a refinement job is ('member', ...) or ('anchor', ...), got {kind!r}")
+
+
+def run_serially(
+    refiner: Refiner,
+    jobs: Sequence[Job],
+    callback: Callable[[Refinement], None] | None = None,
+) -> list[Refinement]:
+    """Solve ``jobs`` one after the other here; ``callback`` gets each record as it is made."""
+    done = []
+    for job in jobs:
+        done.append(run_job(refiner, job))
+        if callback is not None:
+            callback(done[-1])
+    return done
 
 
 def _fill_gap(refiner: Refiner, X: np.ndarray, F: np.ndarray, CV: np.ndarray) -> Refinement | None:

@@ -211,6 +211,78 @@ def test_parallel_front_differs_with_the_seed(serial_c):
     assert not np.array_equal(other.front.objectives, serial_c.front.objectives)
 
 
+# --------------------------------------------------------------------------- refinement
+
+REFINE_ALL = hp.RefineConfig(members="all", fill_gaps=2)
+
+
+def plan_refined(parallel: object = None, callback=None) -> hp.PlanResult:
+    """The obstacle-free benchmark, every member refined (about 25 solves)."""
+    cfg = replace(config(0, parallel=parallel), refine=REFINE_ALL)
+    return hp.plan(VIA, limits=LIMITS, config=cfg, refine_callback=callback)
+
+
+def assert_same_refinements(a: hp.PlanResult, b: hp.PlanResult) -> None:
+    assert len(a.refinements) == len(b.refinements)
+    for x, y in zip(a.refinements, b.refinements):
+        for f in fields(x):
+            if f.name != "seconds":  # wall time where the solve ran
+                assert np.array_equal(getattr(x, f.name), getattr(y, f.name)), f.name
+
+
+@pytest.fixture(scope="module")
+def serial_refined() -> hp.PlanResult:
+    seen = []
+    result = plan_refined(callback=seen.append)
+    # Every member, the two anchors and the gap fillers were solved, and some were accepted.
+    assert len(result.refinements) == len(result.swarm_front) + 2 + 2
+    assert seen == list(result.refinements)
+    assert any(r.accepted for r in result.refinements)
+    return result
+
+
+def test_refinement_on_a_process_pool_gives_the_serial_refined_front(serial_refined):
+    seen = []
+    result = plan_refined(parallel=2, callback=seen.append)
+    assert_same_plan(result, serial_refined)
+    assert_same_refinements(result, serial_refined)
+    # Progress arrives in this process, once per solve (the pool's in completion order).
+    assert sorted(map(id, seen)) == sorted(map(id, result.refinements))
+
+
+def test_refinement_jobs_go_to_a_callers_pool(serial_refined):
+    with RecordingThreadPool(2) as pool:
+        result = plan_refined(parallel=pool)
+    assert_same_plan(result, serial_refined)
+    assert_same_refinements(result, serial_refined)
+    # One call per member solve and anchor (a job, not a batch: recorded as -1); the gap
+    # fillers, placed by the front before them, stay in this process.
+    assert pool.rows.count(-1) == len(serial_refined.swarm_front) + 2
+
+
+def test_refinement_with_obstacles_on_a_pool_gives_the_serial_result():
+    # Scene (a): its selected member is refined in about a second (distance constraints
+    # through coal in the worker's rebuilt collision checker).
+    via, obstacles = paper.obstacle_scene("a")
+    cfg = replace(config(0, parallel=2), refine="selected")
+    on_pool = hp.plan(via, obstacles, limits=LIMITS, config=cfg)
+    serial = hp.plan(via, obstacles, limits=LIMITS, config=replace(cfg, parallel=None))
+    assert len(serial.refinements) == 1 and serial.refinements[0].accepted
+    assert_same_plan(on_pool, serial)
+    assert_same_refinements(on_pool, serial)
+
+
+def test_workers_reject_a_refiner_of_another_problem_and_pass_errors_on(problem):
+    from hybridplan.parallel import workers
+
+    with ThreadPoolExecutor(1) as pool, workers(problem, pool) as on_pool:
+        with pytest.raises(InvalidInput, match="another problem"):
+            on_pool.run_jobs(hp.Refiner(make_problem()), [])
+        # A job that fails in its worker raises here, as it would serially.
+        with pytest.raises(InvalidInput, match="refinement job"):
+            on_pool.run_jobs(hp.Refiner(problem), [("shrink", problem.upper)])
+
+
 # --------------------------------------------------------------------------- plan_many
 
 BAD_VIA = np.zeros((3, 5))  # the PUMA560 has 6 joints
@@ -466,6 +538,12 @@ def test_dask_client_gives_the_serial_front(dask_client, serial_c):
     assert_same_plan(plan_c(seed=0, parallel=dask_client), serial_c)
     # distributed's executor interface to the same cluster works as well.
     assert_same_plan(plan_c(seed=0, parallel=dask_client.get_executor()), serial_c)
+
+
+def test_refinement_on_dask_gives_the_serial_refined_front(dask_client, serial_refined):
+    result = plan_refined(parallel=dask_client)
+    assert_same_plan(result, serial_refined)
+    assert_same_refinements(result, serial_refined)
 
 
 def test_plan_many_on_dask_matches_serial(dask_client, direct):
