@@ -9,7 +9,9 @@ by seed in one process, against the deterministic epsilon-constraint reference f
 :func:`hybridplan.reference_front`. Targets (issue 4): refining every member takes 5 s or less,
 the refined front's hypervolume is at least 0.999 of the reference's, and its minimum time is
 within 0.01 % of the reference's. The full run also refines the selected member and the whole
-front of obstacle scene (c). Prints medians; not a test.
+front of obstacle scene (c). Both runs time the refinement's distance constraints on scene (c):
+a working set of link-obstacle pairs evaluated one pair at a time against the batch the
+refinement uses (one kinematics call for all its configurations). Prints medians; not a test.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ import numpy as np
 
 import hybridplan as hp
 from hybridplan import paper
+from hybridplan.distance import pair_distance_gradient, pair_distance_gradients
+from hybridplan.geometry import puma560_link_boxes
 from hybridplan.pareto import hypervolume_2d
 from hybridplan.reproduce import rejection_reason
 
@@ -126,6 +130,36 @@ def obstacles(scene: str, swarm: hp.SwarmConfig, members: tuple[str, ...]) -> No
             print(f"{'':>12}kept {count}: {reason}")
 
 
+def distance_batch(sizes: tuple[int, ...], repeats: int) -> None:
+    """Distances and gradients of K pairs (a solve's working set has about 10): one call per pair
+    against one batch call, on configurations along scene (c)'s via-point path."""
+    via, obs = paper.obstacle_scene("c")
+    checker = hp.CollisionChecker(hp.puma560(), obs, puma560_link_boxes())
+    rng = np.random.default_rng(0)
+    all_pairs = [(b, o) for b in range(len(checker.links)) for o in range(len(checker.parts))]
+    print("\nDistance constraints, scene (c): K pairs at K configurations")
+    print(f"{'K':>5} {'one at a time ms':>17} {'batch ms':>9} {'ratio':>6} {'max |diff|':>11}")
+    for k in sizes:
+        s = rng.uniform(0, via.shape[0] - 1, k)  # points along the piecewise-linear path
+        i = np.minimum(s.astype(int), via.shape[0] - 2)
+        Q = via[i] + (s - i)[:, None] * (via[i + 1] - via[i])
+        pairs = [all_pairs[j] for j in rng.integers(len(all_pairs), size=k)]
+        one, batch = [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            single = [pair_distance_gradient(checker, q, *pair) for q, pair in zip(Q, pairs)]
+            one.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            values, gradients = pair_distance_gradients(checker, Q, pairs)
+            batch.append(time.perf_counter() - start)
+        diff = max(
+            max(abs(d - values[j]), np.abs(g - gradients[j]).max())
+            for j, (d, g) in enumerate(single)
+        )
+        a, b = statistics.median(one), statistics.median(batch)
+        print(f"{k:>5} {1e3 * a:>17.2f} {1e3 * b:>9.2f} {a / b:>6.2f} {diff:>11.1e}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny settings (CI smoke run)")
@@ -133,9 +167,11 @@ def main() -> None:
     if args.quick:
         swarm = hp.SwarmConfig(size=20, iterations=10, repository=20)
         obstacle_free([0], points=6, swarm=swarm)
+        distance_batch((10,), repeats=3)
         return
     swarm = hp.SwarmConfig()
     obstacle_free([0, 1, 2, 3, 4], points=100, swarm=swarm)
+    distance_batch((1, 10, 30, 100), repeats=21)
     obstacles("c", swarm, ("none", "selected", "all"))
 
 

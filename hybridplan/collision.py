@@ -22,6 +22,7 @@ whose bracket can still hold the minimum.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import coal
@@ -516,6 +517,36 @@ class CollisionChecker:
                 f"{len(self.parts)} obstacle parts"
             )
         return PairDistance(*self._gjk(self._link_frames(q[None]), 0, link, part))
+
+    def pair_batch(
+        self, Q: object, pairs: Sequence[tuple[int, int]]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`pair` for many configurations at once: the signed distance ``(K,)``, the
+        witness point on the link ``(K, 3)`` and the unit normal ``(K, 3)`` of the pair
+        ``pairs[k] = (link, part)`` at ``Q[k]`` (``Q (K, dof)``, rad).
+
+        The link frames of all ``K`` configurations come from one batch kinematics call (per
+        configuration, that call costs more than the GJK solve)."""
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != self.robot.dof or Q.shape[0] != len(pairs):
+            raise InvalidInput(
+                f"Q must have shape ({len(pairs)}, {self.robot.dof}), one configuration per "
+                f"pair, but has shape {Q.shape}"
+            )
+        for link, part in pairs:
+            if not (0 <= link < len(self.links) and 0 <= part < len(self.parts)):
+                raise InvalidInput(
+                    f"pair ({link}, {part}) out of range: {len(self.links)} links and "
+                    f"{len(self.parts)} obstacle parts"
+                )
+        distance = np.zeros(len(pairs))
+        point, normal = np.zeros((len(pairs), 3)), np.zeros((len(pairs), 3))
+        if not pairs:
+            return distance, point, normal
+        frames = self._link_frames(Q)
+        for k, (link, part) in enumerate(pairs):
+            distance[k], point[k], _, normal[k] = self._gjk(frames, k, link, part)
+        return distance, point, normal
 
     def pair_profiles(self, coeffs: np.ndarray, spacing: float, cap: float) -> Profiles:
         """Every link-obstacle pair's distance at samples of one trajectory's whole motion.

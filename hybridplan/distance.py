@@ -28,6 +28,20 @@ def pair_distance_gradient(
     return found.distance, -found.normal @ jac
 
 
+def pair_distance_gradients(
+    checker: CollisionChecker, Q: np.ndarray, pairs: Sequence[tuple[int, int]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_distance_gradient` of ``pairs[k]`` at ``Q[k]`` for every ``k``: distances
+    ``(K,)`` m and gradients ``(K, dof)`` m/rad (the link frames of all ``K`` configurations in
+    one batch)."""
+    distance, point, normal = checker.pair_batch(Q, pairs)
+    gradients = np.zeros((len(pairs), checker.robot.dof))
+    for k, (link, _) in enumerate(pairs):
+        jac = checker.robot.point_jacobian(Q[k], checker.links[link].joint, point[k])
+        gradients[k] = -normal[k] @ jac
+    return distance, gradients
+
+
 class _Cache:
     """Distances and gradients at the last configurations asked for: Ipopt asks for the values
     and then the Jacobian at the same point, and each costs a GJK call per pair."""
@@ -43,15 +57,15 @@ class _Cache:
         Q = np.asarray(stacked, dtype=float).reshape(len(self.pairs), self.checker.robot.dof)
         key = Q.tobytes()
         if key != self.key:
-            for k, (q, (link, part)) in enumerate(zip(Q, self.pairs)):
-                if not np.all(np.isfinite(q)):
-                    # Ipopt probes a failed step: report it as such (it then shortens the step).
-                    self.values[k], self.gradients[k] = np.nan, 0.0
-                    continue
-                value, gradient = pair_distance_gradient(self.checker, q, link, part)
-                # Touching shapes can leave GJK without a normal: no descent direction there.
-                self.values[k] = value
-                self.gradients[k] = gradient if np.all(np.isfinite(gradient)) else 0.0
+            # Ipopt probes a failed step with non-finite values: report it as such (it then
+            # shortens the step).
+            self.values[:], self.gradients[:] = np.nan, 0.0
+            finite = np.flatnonzero(np.all(np.isfinite(Q), axis=1))
+            pairs = [self.pairs[k] for k in finite]
+            values, gradients = pair_distance_gradients(self.checker, Q[finite], pairs)
+            # Touching shapes can leave GJK without a normal: no descent direction there.
+            gradients[~np.all(np.isfinite(gradients), axis=1)] = 0.0
+            self.values[finite], self.gradients[finite] = values, gradients
             self.key = key
         return self.values, self.gradients
 

@@ -338,6 +338,47 @@ def test_distance_callback_jacobian_is_the_stacked_gradients(scene_c, scene_c_co
     np.testing.assert_allclose(jacobian, expected_jacobian, rtol=0, atol=1e-12)
 
 
+def test_pair_batch_matches_one_pair_at_a_time(scene_c, scene_c_configurations):
+    checker = scene_c[0]
+    links, parts = len(checker.links), len(checker.parts)
+    rng = np.random.default_rng(3)
+    # Every pair at every configuration, in a shuffled order (rows need not be grouped).
+    rows = [(q, b, o) for q in scene_c_configurations for b in range(links) for o in range(parts)]
+    rows = [rows[i] for i in rng.permutation(len(rows))]
+    Q = np.array([q for q, _, _ in rows])
+    pairs = [(b, o) for _, b, o in rows]
+    distance, point, normal = checker.pair_batch(Q, pairs)
+    for k, (q, b, o) in enumerate(rows):
+        one = checker.pair(q, b, o)
+        np.testing.assert_allclose(distance[k], one.distance, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(point[k], one.point_link, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(normal[k], one.normal, rtol=0, atol=1e-12)
+    assert np.any(distance < 0) and np.any(distance > 0)  # penetrations and clear pairs
+    empty = checker.pair_batch(np.zeros((0, checker.robot.dof)), [])
+    assert [a.shape for a in empty] == [(0,), (0, 3), (0, 3)]
+    with pytest.raises(InvalidInput, match="one configuration per pair"):
+        checker.pair_batch(Q[:2], pairs[:3])
+    with pytest.raises(InvalidInput, match="out of range"):
+        checker.pair_batch(Q[:1], [(links, 0)])
+
+
+def test_distance_callback_reports_a_non_finite_configuration_as_nan(scene_c):
+    checker, _, spline, t, _ = scene_c
+    Q = spline(t[[10, 60, 120]], 0)
+    Q[1, 2] = np.nan  # Ipopt's probe of a failed step
+    pairs = [(0, 0), (2, 1), (3, 2)]
+    callback = DistanceCallback(checker, pairs)
+    x = ca.MX.sym("q", checker.robot.dof * len(pairs))
+    function = ca.Function("f", [x], [callback(x), ca.jacobian(callback(x), x)])
+    value, jacobian = (np.asarray(ca.DM(v).full()) for v in function(Q.ravel()))
+    dof = checker.robot.dof
+    assert np.isnan(value[1, 0]) and not np.any(jacobian[1])
+    for k in (0, 2):
+        d, g = pair_distance_gradient(checker, Q[k], *pairs[k])
+        assert value[k, 0] == pytest.approx(d, abs=1e-12)
+        np.testing.assert_allclose(jacobian[k, k * dof : (k + 1) * dof], g, rtol=0, atol=1e-12)
+
+
 def test_distances_stay_finite_and_continuous_through_penetrations(scene_c):
     # Along every stretch where a pair penetrates, the signed distance the refinement
     # constrains must be a finite, Lipschitz function of q (no point of a link box is farther
