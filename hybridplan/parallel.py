@@ -71,24 +71,26 @@ def _dask_threads(client: object) -> int:
 
 # --------------------------------------------------------------------------- workers
 
-# Per process: problems and refiners rebuilt from a handle, by (content hash, thread[, refine
-# config]). Threads of a thread pool each get their own copies, since the collision checker's
-# warm-start state and CasADi's functions are per object.
-_BUILT: OrderedDict[tuple, TrajectoryProblem | Refiner] = OrderedDict()
-_BUILT_KEPT = 8
+# Per process: what was rebuilt from a handle, by its problem's content hash, then by (thread,
+# what: the problem itself or a refine config). Threads of a thread pool each get their own
+# copies, since the collision checker's warm-start state and CasADi's functions are per object.
+# The copies of the most recent problems are kept, however many threads share a worker.
+_BUILT: OrderedDict[str, dict[tuple, TrajectoryProblem | Refiner]] = OrderedDict()
+_PROBLEMS_KEPT = 8
 _BUILT_LOCK = threading.Lock()
 
 
-def _cached(key: tuple, build: Callable[[], object]) -> object:
+def _cached(token: str, key: tuple, build: Callable[[], object]) -> object:
     with _BUILT_LOCK:
-        found = _BUILT.get(key)
+        found = _BUILT.get(token, {}).get(key)
         if found is not None:
-            _BUILT.move_to_end(key)
+            _BUILT.move_to_end(token)
             return found
     value = build()
     with _BUILT_LOCK:
-        _BUILT[key] = value
-        while len(_BUILT) > _BUILT_KEPT:
+        _BUILT.setdefault(token, {})[key] = value
+        _BUILT.move_to_end(token)
+        while len(_BUILT) > _PROBLEMS_KEPT:
             _BUILT.popitem(last=False)
     return value
 
@@ -101,14 +103,14 @@ class _ProblemHandle:
         self.token = hashlib.sha256(self.payload).hexdigest()
 
     def problem(self) -> TrajectoryProblem:
-        key = (self.token, threading.get_ident())
-        return _cached(key, lambda: pickle.loads(self.payload))
+        key = (threading.get_ident(), None)
+        return _cached(self.token, key, lambda: pickle.loads(self.payload))
 
     def refiner(self, config: RefineConfig) -> Refiner:
         """A :class:`Refiner` on this worker's copy of the problem (its symbolic spline and
         solvers are reused by the later solves of the same run)."""
-        key = (self.token, threading.get_ident(), config)
-        return _cached(key, lambda: Refiner(self.problem(), config))
+        key = (threading.get_ident(), config)
+        return _cached(self.token, key, lambda: Refiner(self.problem(), config))
 
 
 def _evaluate_rows(handle: _ProblemHandle, X: np.ndarray) -> Evaluation:

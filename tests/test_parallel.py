@@ -13,6 +13,7 @@ import os
 import pickle
 import re
 import signal
+import threading
 import warnings
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import fields, is_dataclass, replace
@@ -270,6 +271,25 @@ def test_refinement_with_obstacles_on_a_pool_gives_the_serial_result():
     assert len(serial.refinements) == 1 and serial.refinements[0].accepted
     assert_same_plan(on_pool, serial)
     assert_same_refinements(on_pool, serial)
+
+
+def test_each_worker_thread_builds_its_refiner_once(monkeypatch, serial_refined):
+    from hybridplan import parallel
+
+    built = []
+
+    class CountingRefiner(hp.Refiner):
+        def __init__(self, *args, **kwargs):
+            built.append(threading.get_ident())
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(parallel, "Refiner", CountingRefiner)
+    with ThreadPoolExecutor(8) as pool:
+        result = plan_refined(parallel=pool)
+    assert_same_refinements(result, serial_refined)
+    # More threads than problems kept per process: each still keeps its own copies for the run.
+    assert len(set(built)) > 4
+    assert len(built) == len(set(built))
 
 
 def test_workers_reject_a_refiner_of_another_problem_and_pass_errors_on(problem):
