@@ -511,12 +511,15 @@ class CollisionChecker:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.robot.dof,):
             raise InvalidInput(f"q must have shape ({self.robot.dof},) but has shape {q.shape}")
+        self._check_pair(link, part)
+        return PairDistance(*self._gjk(self._link_frames(q[None]), 0, link, part))
+
+    def _check_pair(self, link: int, part: int) -> None:
         if not (0 <= link < len(self.links) and 0 <= part < len(self.parts)):
             raise InvalidInput(
                 f"pair ({link}, {part}) out of range: {len(self.links)} links and "
                 f"{len(self.parts)} obstacle parts"
             )
-        return PairDistance(*self._gjk(self._link_frames(q[None]), 0, link, part))
 
     def pair_batch(
         self, Q: object, pairs: Sequence[tuple[int, int]]
@@ -534,11 +537,7 @@ class CollisionChecker:
                 f"pair, but has shape {Q.shape}"
             )
         for link, part in pairs:
-            if not (0 <= link < len(self.links) and 0 <= part < len(self.parts)):
-                raise InvalidInput(
-                    f"pair ({link}, {part}) out of range: {len(self.links)} links and "
-                    f"{len(self.parts)} obstacle parts"
-                )
+            self._check_pair(link, part)
         distance = np.zeros(len(pairs))
         point, normal = np.zeros((len(pairs), 3)), np.zeros((len(pairs), 3))
         if not pairs:
