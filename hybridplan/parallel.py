@@ -156,9 +156,9 @@ class Workers:
         done: list[Refinement | None] = [None] * len(jobs)
         try:
             for future in as_completed(futures):
-                done[futures[future]] = future.result()
+                record = done[futures[future]] = future.result()
                 if callback is not None:
-                    callback(done[futures[future]])
+                    callback(record)
         finally:
             for future in futures:
                 future.cancel()
