@@ -11,6 +11,7 @@ normalised total membership used to pick the compromise solution eq. (19).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,7 @@ __all__ = [
     "dominance_matrix",
     "dominates",
     "dominates_pairwise",
+    "front_mask",
     "fuzzy_select",
     "hypervolume_2d",
     "nondominated_mask",
@@ -212,6 +214,49 @@ def nondominated_mask(F: object, CV: object) -> np.ndarray:
     mask : (m,) ndarray of bool
     """
     return ~np.any(dominance_matrix(F, CV), axis=0)
+
+
+# Objectives that agree to this relative tolerance are one point of a front: rounding (a few
+# hundred ulps of the duration and the jerk), not a trade-off anyone could act on.
+FRONT_RTOL = 1e-12
+
+
+def front_mask(F: object, CV: object, rtol: float = FRONT_RTOL) -> np.ndarray:
+    """Members of a front: not dominated (Definition 2), and one of each group equal to rounding.
+
+    :func:`nondominated_mask` keeps two members that differ by rounding only (two solves of the
+    same optimum, ``4e-15`` s apart), since neither dominates the other. Here a member ``j`` is
+    also dropped when a member ``i`` of the same violation *covers* it to rounding: ``F[i] <=
+    F[j] + rtol * max(|F[i]|, |F[j]|)`` in every objective. Among feasible members, a member
+    covered by one it does not cover in turn goes; of members covering each other (equal to
+    rounding) the first in ``(f1, f2, ...)`` order stays. Infeasible members of equal violation
+    never dominate each other (Definition 2), so among them only the equal ones are merged.
+
+    Parameters
+    ----------
+    F : (m, k) array_like
+    CV : (m,) array_like
+    rtol : float
+        Relative tolerance, ``>= 0``; ``0`` merges exact duplicates only.
+
+    Returns
+    -------
+    mask : (m,) ndarray of bool
+    """
+    f, cv = _population(F, CV)
+    if not (math.isfinite(rtol) and rtol >= 0):
+        raise InvalidInput(f"rtol must be a finite number >= 0, got {rtol!r}")
+    keep = ~np.any(_dominance(f[:, None, :], cv[:, None], f[None, :, :], cv[None, :]), axis=0)
+    tol = rtol * np.maximum(np.abs(f[:, None, :]), np.abs(f[None, :, :]))
+    covers = np.all(f[:, None, :] <= f[None, :, :] + tol, axis=-1)  # covers[i, j]
+    covers &= cv[:, None] == cv[None, :]
+    np.fill_diagonal(covers, False)
+    rank = np.empty(f.shape[0], dtype=int)
+    rank[np.lexsort(f.T[::-1])] = np.arange(f.shape[0])
+    equal = covers & covers.T & (rank[:, None] < rank[None, :])
+    feasible = (cv[:, None] == 0) & (cv[None, :] == 0)
+    covered = covers & ~covers.T & feasible
+    return keep & ~np.any(equal | covered, axis=0)
 
 
 def unique_rows_mask(X_or_F: object) -> np.ndarray:

@@ -15,7 +15,7 @@ from .config import BoundaryConditions, Limits, PlannerConfig
 from .errors import InvalidInput
 from .geometry import LinkBox, as_obstacles, puma560_link_boxes
 from .parallel import workers
-from .pareto import fuzzy_select, hypervolume_2d, nondominated_mask, spacing, spread
+from .pareto import front_mask, fuzzy_select, hypervolume_2d, spacing, spread
 from .problem import TrajectoryProblem
 from .refine import Refinement, Refiner, refine_front
 from .result import Front, Metrics, PlanResult
@@ -184,8 +184,9 @@ def assemble(problem: TrajectoryProblem, X: np.ndarray) -> tuple[Front, int, Met
     final = problem.evaluate(X)
     order = np.lexsort((final.objectives[:, 1], final.objectives[:, 0]))
     # A member can turn out dominated once evaluated exactly (a time-scaled copy right at a
-    # limit or at the margin, where rounding decides): filter again under Definition 2.
-    keep = order[nondominated_mask(final.objectives[order], final.violation[order])]
+    # limit or at the margin, where rounding decides): filter again under Definition 2, and
+    # keep one of members equal to rounding.
+    keep = order[front_mask(final.objectives[order], final.violation[order])]
     X, final = X[keep], final.take(keep)
     F, CV = final.objectives, final.violation
     choice = fuzzy_select(F, CV)

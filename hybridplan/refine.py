@@ -42,7 +42,7 @@ from .config import EpsilonForm, RefineConfig
 from .distance import DistanceCallback
 from .errors import InvalidInput
 from .limits import critical_points, derivative_coeffs, horner
-from .pareto import nondominated_mask
+from .pareto import front_mask
 from .problem import TrajectoryProblem
 from .result import Evaluation
 from .spline import N_COEFFS, Construction, build_batch
@@ -595,7 +595,7 @@ def _fill_gap(refiner: Refiner, X: np.ndarray, F: np.ndarray, CV: np.ndarray) ->
     start = time.perf_counter()
     problem = refiner.problem
     ok = CV == 0
-    keep = np.flatnonzero(ok)[nondominated_mask(F[ok], CV[ok])]
+    keep = np.flatnonzero(ok)[front_mask(F[ok], CV[ok])]
     if keep.size < 2:
         return None
     keep = keep[np.argsort(F[keep, 0])]
@@ -745,7 +745,7 @@ def reference_front(
         if best is not None:
             previous = keep(best[1])
     X, F = np.array(found_X), np.array(found_F)
-    mask = nondominated_mask(F, np.zeros(len(F)))
+    mask = front_mask(F, np.zeros(len(F)))
     X, F = X[mask], F[mask]
     order = np.argsort(F[:, 0])
     return ReferenceFront(X[order], F[order], time.perf_counter() - start)

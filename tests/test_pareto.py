@@ -16,6 +16,7 @@ from hybridplan.pareto import (
     SpreadResult,
     dominance_matrix,
     dominates,
+    front_mask,
     fuzzy_select,
     hypervolume_2d,
     nondominated_mask,
@@ -208,6 +209,53 @@ class TestNondominatedMask:
             for i in range(m)
         ]
         np.testing.assert_array_equal(nondominated_mask(F, CV), np.array(expected, dtype=bool))
+
+
+class TestFrontMask:
+    def test_two_solves_of_one_optimum_count_once(self):
+        # The fastest solve found twice, 4e-15 s apart, beside a slower and smoother member.
+        F = [[8.4932, 100.0], [8.4932 + 4e-15, 100.0 - 1e-13], [9.0, 50.0]]
+        np.testing.assert_array_equal(front_mask(F, [0, 0, 0]), [1, 0, 1])
+
+    def test_a_member_covered_to_rounding_goes(self):
+        # Faster by rounding only, and much less smooth: no trade-off, just a worse member.
+        F = [[8.0, 10.0], [8.0 - 1e-14, 20.0], [7.0, 30.0]]
+        np.testing.assert_array_equal(front_mask(F, [0, 0, 0]), [1, 0, 1])
+
+    def test_exact_duplicates_count_once_and_distinct_members_all_stay(self):
+        F = [[1, 2], [1, 2], [2, 1], [1.5, 1.5]]
+        np.testing.assert_array_equal(front_mask(F, [0, 0, 0, 0]), [1, 0, 1, 1])
+
+    def test_infeasible_members_of_equal_violation_merge_only_when_equal(self):
+        F = [[0, 0], [5, 5], [5, 5 + 1e-14], [1, 1]]
+        np.testing.assert_array_equal(front_mask(F, [0.3, 0.1, 0.1, 0.1]), [0, 1, 0, 1])
+
+    def test_zero_tolerance_merges_exact_duplicates_only(self):
+        F = [[1, 2], [1, 2], [1 + 1e-15, 2]]
+        np.testing.assert_array_equal(front_mask(F, [0, 0, 0], rtol=0.0), [1, 0, 0])
+        F = [[1, 2], [1 - 1e-15, 2 + 1e-15]]
+        np.testing.assert_array_equal(front_mask(F, [0, 0], rtol=0.0), [1, 1])
+
+    @given(populations(k=2), st.data())
+    def test_rounding_noise_never_splits_a_member(self, pop, data):
+        """Integer objectives with relative noise far below the tolerance: every distinct
+        non-dominated (objectives, violation) of the noiseless population is kept exactly once."""
+        F, CV = pop
+        noise = data.draw(st.lists(st.floats(-1e-14, 1e-14), min_size=F.size, max_size=F.size))
+        noisy = F * (1.0 + np.array(noise).reshape(F.shape))
+        kept = front_mask(noisy, CV)
+        m = len(CV)
+        expected = {
+            (*F[i], CV[i])
+            for i in range(m)
+            if not any(_brute_dominates(F[j], CV[j], F[i], CV[i]) for j in range(m) if j != i)
+        }
+        found = [(*F[i], CV[i]) for i in np.flatnonzero(kept)]
+        assert sorted(found) == sorted(expected)
+
+    def test_rejects_a_negative_tolerance(self):
+        with pytest.raises(InvalidInput, match="rtol"):
+            front_mask([[1, 2]], [0], rtol=-1.0)
 
 
 class TestUniqueRowsMask:

@@ -10,6 +10,8 @@ and bounded Brent maximisation of numpy polynomials for the critical points.
 
 from __future__ import annotations
 
+import itertools
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -165,6 +167,11 @@ def refined_members(swarm):
 @pytest.fixture(scope="module")
 def fastest():
     return Refiner(PROBLEM).solve(travel_start(PROBLEM), "time")
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return reference_front(PROBLEM, points=8)
 
 
 @pytest.fixture(scope="module")
@@ -461,6 +468,14 @@ def test_refine_all_front_dominates_the_swarm_front(hybrid, swarm):
         assert weakly_dominated_by(f, feasible), f
 
 
+@pytest.mark.parametrize("which", ["swarm", "hybrid", "reference"])
+def test_no_front_holds_two_members_equal_to_rounding(which, swarm, hybrid, reference):
+    F = {"swarm": swarm.front, "hybrid": hybrid.front, "reference": reference}[which].objectives
+    for i, j in itertools.combinations(range(len(F)), 2):
+        apart = np.abs(F[i] - F[j]) > 1e-12 * np.maximum(np.abs(F[i]), np.abs(F[j]))
+        assert np.any(apart), (i, j, F[i], F[j])
+
+
 def test_refined_front_is_feasible_under_a_dense_check(hybrid):
     front = hybrid.front
     assert np.all(front.violation == 0)
@@ -525,8 +540,10 @@ def test_refine_selected_changes_only_the_selected_member(swarm):
 # ----------------------------------------------------------------------------------------------
 
 
-def test_reference_front_is_feasible_sorted_non_dominated_and_starts_at_the_fastest(fastest):
-    front = reference_front(PROBLEM, points=8)
+def test_reference_front_is_feasible_sorted_non_dominated_and_starts_at_the_fastest(
+    fastest, reference
+):
+    front = reference
     assert 2 <= len(front) <= 8
     F = front.objectives
     for h, f in zip(front.intervals, F):
