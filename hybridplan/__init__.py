@@ -3,20 +3,35 @@
 A quintic B-spline through the via-points (Zhang & Shi, Robotica 2021), exact kinematic limits, a
 constrained multi-objective particle swarm over the time intervals, an optional Ipopt refinement of
 its members, and Pareto tools to measure the front and pick one trajectory.
+
+The subpackages follow the pipeline: :mod:`.robot` (kinematics, link boxes) ->
+:mod:`.trajectory` (the spline, exact limits) -> :mod:`.collision` (obstacles, certified
+clearance) -> :mod:`.optimize` (problem, swarm, Pareto tools, refinement) -> :mod:`.execution`
+(workers, many plans) and the edges :mod:`.io` (scenario files, export), :mod:`.plotting`,
+:mod:`.paper`; :func:`plan` (:mod:`.planner`) wires them.
 """
 
-from .collision import CollisionChecker
+from . import paper
+from .collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sphere, Union
 from .config import BoundaryConditions, Limits, PlannerConfig, RefineConfig, SwarmConfig
 from .errors import HybridplanError, InvalidInput, NotSupportedYet, PlanningFailed
-from .geometry import Box, Capsule, ConvexHull, Cylinder, LinkBox, Sphere, Union
-from .parallel import TaskResult, plan_many
+from .execution.many import TaskResult, plan_many
+from .inputs import PlanInputs
+from .io import Scenario, ScenarioError, load_scenario, parse_scenario
+from .optimize import Evaluation, Front, History, Metrics, PlanStatus, TrajectoryProblem
+from .optimize.refine import (
+    ReferenceFront,
+    Refinement,
+    Refiner,
+    RefineReason,
+    SolveKind,
+    SolveOutcome,
+    reference_front,
+)
 from .planner import plan
-from .problem import TrajectoryProblem
-from .refine import ReferenceFront, Refinement, Refiner, reference_front
-from .result import Evaluation, Front, History, Metrics, PlanResult
-from .robot import Robot, puma560
-from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario
-from .spline import TrajectorySamples, ViaPointSpline
+from .result import PlanResult
+from .robot import LinkBox, Robot, puma560
+from .trajectory import TrajectorySamples, ViaPointSpline
 
 __version__ = "0.1.0"
 
@@ -38,22 +53,28 @@ __all__ = [
     "Limits",
     "Metrics",
     "NotSupportedYet",
+    "PlanInputs",
     "PlanResult",
+    "PlanStatus",
     "PlannerConfig",
     "PlanningFailed",
     "ReferenceFront",
     "RefineConfig",
+    "RefineReason",
     "Refinement",
     "Refiner",
     "Robot",
     "Scenario",
     "ScenarioError",
+    "SolveKind",
+    "SolveOutcome",
     "SwarmConfig",
     "TaskResult",
     "TrajectoryProblem",
     "TrajectorySamples",
     "ViaPointSpline",
     "load_scenario",
+    "paper",
     "parse_scenario",
     "plan",
     "plan_many",

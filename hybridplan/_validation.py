@@ -68,3 +68,46 @@ def per_joint(name: str, value: object, dof: int | None, *, positive: bool = Tru
     if arr.ndim == 0 and dof is not None:
         arr = np.full(dof, float(arr))
     return as_float_array(name, arr, (dof,), positive=positive)
+
+
+# Rigid transforms: obstacle poses and link box placements.
+_ROTATION_TOL = 1e-9
+
+
+def as_rotation(name: str, value: object) -> np.ndarray:
+    """A proper rotation ``(3, 3)`` (orthonormal, det +1 to 1e-9); ``None`` means identity."""
+    if value is None:
+        rot = np.eye(3)
+        rot.setflags(write=False)
+        return rot
+    rot = as_float_array(name, value, (3, 3))
+    err = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
+    if err > _ROTATION_TOL:
+        raise InvalidInput(
+            f"{name} must be orthonormal (R.T @ R == I to {_ROTATION_TOL:g}), but its largest "
+            f"deviation is {err:.3g}"
+        )
+    det = float(np.linalg.det(rot))
+    if abs(det - 1.0) > _ROTATION_TOL:
+        raise InvalidInput(
+            f"{name} must be a proper rotation with determinant +1, got determinant {det:.6g} "
+            "(a reflection)"
+        )
+    return rot
+
+
+def homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """The ``(4, 4)`` rigid transform of a rotation ``(3, 3)`` and a translation ``(3,)``."""
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = translation
+    return out
+
+
+def as_transform(name: str, value: object) -> np.ndarray:
+    """A homogeneous rigid transform ``(4, 4)`` with a proper rotation block."""
+    arr = as_float_array(name, value, (4, 4))
+    if not np.array_equal(arr[3], [0.0, 0.0, 0.0, 1.0]):
+        raise InvalidInput(f"{name} must have last row [0, 0, 0, 1], got {arr[3].tolist()}")
+    as_rotation(f"{name} rotation block", arr[:3, :3])
+    return arr

@@ -28,6 +28,7 @@ import argparse
 import contextlib
 import csv
 import dataclasses
+import enum
 import math
 import os
 import sys
@@ -37,16 +38,17 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from . import export, paper, plotting
-from .collision import CollisionChecker
+from . import paper, plotting
 from .config import PlannerConfig
 from .errors import HybridplanError, InvalidInput, NotSupportedYet
-from .parallel import TaskResult, plan_many
+from .execution.many import TaskResult, plan_many
+from .io import export
+from .io.scenario import Scenario, load_scenario
+from .optimize.front import PlanStatus
+from .optimize.refine import Refinement
 from .planner import plan
-from .refine import Refinement
 from .result import PlanResult
 from .robot import puma560
-from .scenario import Scenario, load_scenario
 
 # What reading a scenario file can raise for a bad file (not a bug): exit code 2.
 _INVALID = (InvalidInput, NotSupportedYet, OSError)
@@ -130,7 +132,6 @@ def demo_scenario() -> Scenario:
         via=paper.via(),
         limits=paper.limits(),
         obstacles=(),
-        links=None,
         config=config,
         units="deg",
         joint_names=robot.joint_names,
@@ -169,7 +170,7 @@ class _Progress:
             self._refine.close()
 
 
-def _figures(scenario: Scenario, result: PlanResult, out: Path, deg: bool) -> list[Path]:
+def _figures(result: PlanResult, out: Path, deg: bool) -> list[Path]:
     items: list[tuple[str, Callable[[], object]]] = [
         (
             "front.png",
@@ -179,24 +180,20 @@ def _figures(scenario: Scenario, result: PlanResult, out: Path, deg: bool) -> li
         ),
         (
             "joints.png",
-            lambda: plotting.plot_joint_kinematics(result.trajectory, scenario.limits, deg=deg),
+            lambda: plotting.plot_joint_kinematics(
+                result.trajectory, result.inputs.limits, deg=deg
+            ),
         ),
     ]
-    if scenario.obstacles:
-        checker = CollisionChecker(
-            scenario.robot,
-            scenario.obstacles,
-            scenario.links,
-            scenario.config.collision_resolution,
-            scenario.config.self_collision,
-        )
+    checker = result.problem.collision
+    if checker is not None:
         items.append(
             (
                 "clearance.png",
                 lambda: plotting.plot_clearance(
                     checker,
                     [(result.trajectory, "selected")],
-                    scenario.config.margin,
+                    result.config.margin,
                     certified=result.clearance,
                 ),
             )
@@ -241,7 +238,7 @@ def write_outputs(scenario: Scenario, result: PlanResult, out: Path, rate: float
     return [
         export.write_result_json(out / "result.json", result, names),
         export.write_csv(out / "trajectory.csv", result.trajectory, rate, units, names),
-        *_figures(scenario, result, out, units == "deg"),
+        *_figures(result, out, units == "deg"),
     ]
 
 
@@ -276,6 +273,17 @@ def run(
 # --------------------------------------------------------------------------- plan-many
 
 
+class SceneStatus(enum.Enum):
+    """How one file of ``plan-many`` ended (the summary's ``status`` column)."""
+
+    PENDING = "pending"  # read, not planned yet
+    OK = PlanStatus.OK.value
+    INFEASIBLE = PlanStatus.INFEASIBLE.value
+    COLLIDING = PlanStatus.COLLIDING.value
+    ERROR = "error"  # planning raised, or writing the outputs failed
+    INVALID = "invalid"  # the file could not be read as a scenario
+
+
 @dataclasses.dataclass
 class _Scene:
     """One file of ``plan-many``: what was read, planned and written."""
@@ -283,7 +291,7 @@ class _Scene:
     path: Path
     folder: str  # the name of its output folder under DIR
     scenario: Scenario | None = None
-    status: str = "invalid"  # ok, infeasible, error or invalid
+    status: SceneStatus = SceneStatus.INVALID
     reason: str = ""  # one line, for every status but ok
     result: PlanResult | None = None
     seconds: float = math.nan
@@ -330,7 +338,7 @@ def _read(paths: Sequence[Path], seed: int | None, refine: bool) -> list[_Scene]
             # A scenario error names the file first, as the table's first column already does.
             scene.reason = _one_line(error).removeprefix(f"{scene.path}: ")
         else:
-            scene.status = ""
+            scene.status = SceneStatus.PENDING
     return scenes
 
 
@@ -363,17 +371,18 @@ def _finish(scene: _Scene, task: TaskResult, out: Path, rate: float) -> None:
     if not task.ok:
         error = task.error
         text = _one_line(error) if isinstance(error, HybridplanError) else None
-        scene.status = "error"
+        scene.status = SceneStatus.ERROR
         scene.reason = text or _one_line(f"{type(error).__name__}: {error}")
         return
     scene.result = task.result
-    scene.status = "ok" if task.result.success else "infeasible"
+    scene.status = SceneStatus(task.result.status.value)
     if not task.result.success:
         scene.reason = _one_line(task.result.message)
     try:
         write_outputs(scene.scenario, task.result, out / scene.folder, rate)
     except (OSError, HybridplanError) as error:
-        scene.status, scene.reason = "error", f"writing the outputs failed: {_one_line(error)}"
+        scene.status = SceneStatus.ERROR
+        scene.reason = f"writing the outputs failed: {_one_line(error)}"
     else:
         scene.written = True
 
@@ -389,7 +398,7 @@ def _row(scene: _Scene) -> tuple:
             clearance = float(r.clearance)
     seconds = scene.seconds if math.isfinite(scene.seconds) else None
     folder = scene.folder if scene.written else None
-    return (str(scene.path), scene.status, T, S2, size, clearance, seconds, folder)
+    return (str(scene.path), scene.status.value, T, S2, size, clearance, seconds, folder)
 
 
 def _table(scenes: Sequence[_Scene], out: Path) -> str:
@@ -468,7 +477,7 @@ def run_many(
 
         def finished(index: int, task: TaskResult) -> None:
             _finish(valid[index], task, out, rate)
-            bar.set_postfix_str(f"{valid[index].path.name}: {valid[index].status}")
+            bar.set_postfix_str(f"{valid[index].path.name}: {valid[index].status.value}")
             bar.update(1)
 
         try:
@@ -478,18 +487,21 @@ def run_many(
     summary = _write_summary(scenes, out / "summary.csv")
     if not quiet:
         counts = ", ".join(
-            f"{sum(s.status == status for s in scenes)} {status}"
-            for status in ("ok", "infeasible", "error", "invalid")
+            f"{sum(s.status is status for s in scenes)} {status.value}"
+            for status in SceneStatus
+            if status is not SceneStatus.PENDING
         )
         wall = time.perf_counter() - start
         print(_table(scenes, out))
         print(f"{len(scenes)} scenes in {wall:.1f} s: {counts}; wrote {summary}", flush=True)
     for scene in scenes:
-        if scene.status != "ok":
-            print(f"hybridplan: {scene.path}: {scene.status}: {scene.reason}", file=sys.stderr)
-    if any(scene.status == "invalid" for scene in scenes):
+        if scene.status is not SceneStatus.OK:
+            print(
+                f"hybridplan: {scene.path}: {scene.status.value}: {scene.reason}", file=sys.stderr
+            )
+    if any(scene.status is SceneStatus.INVALID for scene in scenes):
         return 2
-    return 1 if any(scene.status != "ok" for scene in scenes) else 0
+    return 1 if any(scene.status is not SceneStatus.OK for scene in scenes) else 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

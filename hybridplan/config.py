@@ -190,7 +190,7 @@ class SwarmConfig:
 
 @dataclass(frozen=True)
 class RefineConfig:
-    """The Ipopt refinement of archive members (:mod:`hybridplan.refine`).
+    """The Ipopt refinement of archive members (:mod:`hybridplan.optimize.refine`).
 
     Parameters
     ----------
@@ -260,28 +260,6 @@ def check_interval_bounds(value: object) -> tuple[float, float]:
     return low, high
 
 
-def check_parallel(parallel: object) -> None:
-    """Raise :class:`InvalidInput` unless ``parallel`` is a valid ``PlannerConfig.parallel``."""
-    from concurrent.futures import Executor
-
-    if parallel is None or isinstance(parallel, Executor) or is_dask_client(parallel):
-        return
-    if isinstance(parallel, (int, np.integer)) and not isinstance(parallel, bool):
-        if parallel >= 1:
-            return
-    raise InvalidInput(
-        "parallel must be None, a number of worker processes >= 1, a "
-        f"concurrent.futures.Executor or a dask.distributed.Client, got {parallel!r}"
-    )
-
-
-def is_dask_client(obj: object) -> bool:
-    """Whether ``obj`` is a ``dask.distributed.Client`` (checked without importing Dask)."""
-    return any(
-        f"{c.__module__}.{c.__qualname__}" == "distributed.client.Client" for c in type(obj).__mro__
-    )
-
-
 @dataclass(frozen=True)
 class PlannerConfig:
     """Everything :func:`hybridplan.plan` needs besides the task itself.
@@ -308,17 +286,15 @@ class PlannerConfig:
     self_collision : bool
         Also keep non-neighbouring link boxes apart (off by default, as in the paper). The
         clearance then certifies the obstacle distance and half of the self distance.
-    parallel : None, int, concurrent.futures.Executor or dask.distributed.Client
-        Where the swarm's batches are evaluated and the refinement's solves run: ``None`` in
-        this process (the default); an integer ``n >= 1``, on ``n`` worker processes started
-        for the run; or on an executor or Dask client the caller owns (and shuts down). Each
-        batch is split in contiguous chunks, one per worker, and each member's refinement solve
-        (and each anchor) is one call; the random draws stay in this process and the gap
-        fillers run here, so the front is the same as serial for the same seed. Worth it when
-        an evaluation is slow (obstacles: about 1 ms per candidate) and for ``refine="all"``;
-        the obstacle-free swarm is too fast to gain. A result's ``config`` keeps a number of
-        processes but not an executor or client (a running resource, not a setting). See
-        ``docs/parallel.md``.
+    workers : int, optional
+        Worker processes started for the run (``None``, the default: this process). The
+        swarm's batches are split in contiguous chunks, one per worker, and each member's
+        refinement solve (and each anchor) is one call; the random draws stay in this process
+        and the gap fillers run here, so the front is the same as serial for the same seed.
+        Worth it when an evaluation is slow (obstacles: about 1 ms per candidate) and for
+        ``refine="all"``; the obstacle-free swarm is too fast to gain. An executor or a Dask
+        client the caller owns is passed to :func:`hybridplan.plan` instead (it is a running
+        resource, not a setting). See ``docs/parallel.md``.
     """
 
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
@@ -329,10 +305,16 @@ class PlannerConfig:
     margin: float = 0.0
     collision_resolution: float = 0.02
     self_collision: bool = False
-    parallel: object = None
+    workers: int | None = None
 
     def __post_init__(self) -> None:
-        check_parallel(self.parallel)
+        if self.workers is not None:
+            ok = isinstance(self.workers, (int, np.integer)) and not isinstance(self.workers, bool)
+            if not ok or self.workers < 1:
+                raise InvalidInput(
+                    f"workers must be None or a number of worker processes >= 1, got "
+                    f"{self.workers!r}"
+                )
         for name in ("margin", "collision_resolution"):
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and math.isfinite(value) and value >= 0

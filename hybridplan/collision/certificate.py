@@ -1,0 +1,288 @@
+"""The motion certificate: a lower bound on the clearance over the whole continuous motion.
+
+Paper section 4.1 takes the minimum GJK distance over link-obstacle pairs and over time
+(eq. 14). "Over time" means the continuous motion, not only samples. A revolute joint ``j``
+turning by ``dq_j`` moves any point of the links it carries at most ``|dq_j| R_j``, with ``R_j``
+the largest distance from the joint's origin to such a point (a constant of the chain,
+:func:`.kinematics.lever_arms`). On a stretch of a knot span, in its local coordinate ``u``, no
+point of the arm therefore moves farther than ``sum_j max|dq_j/du| R_j``, the derivative
+bounded by the Bernstein hull of its restriction to the stretch: a property of the geometric
+path, unchanged by time scaling. Distance is 1-Lipschitz in the points' positions, so between
+two samples the clearance is at least ``(d_0 + d_1 - motion) / 2``. That bound, minimised over
+the intervals, is the *certified* clearance. Intervals whose bound is inconclusive are bisected,
+down to a motion of ``resolution`` metres, so far from the obstacles a few samples suffice.
+
+The distances at the samples come from a :class:`SampledGeometry` (the collision checker):
+bounds from its broad phase settle most intervals, exact GJK distances the rest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..errors import InvalidInput
+from ..trajectory.polynomial import bernstein_matrix, derivative_coeffs
+
+# The first sampling grid moves the arm at most this many resolutions per interval; finer
+# intervals come from bisection only where the certificate needs them.
+_FIRST_GRID = 64.0
+# ... with at most this many intervals per span. A wildly overshooting spline (a tiny interval
+# beside a long one) can have a travel bound of kilometres; a grid proportional to it cost
+# thousands of samples per span, while bisection refines only where the bound is inconclusive
+# and one sample in collision settles the whole trajectory.
+_FIRST_GRID_MAX = 64
+_BERNSTEIN_4 = bernstein_matrix(4)  # the velocity (in x) of a quintic span is a quartic
+
+Frames = tuple[np.ndarray, np.ndarray]
+
+
+class SampledGeometry(Protocol):
+    """What the certificate asks of the geometry (:class:`.checker.CollisionChecker`)."""
+
+    links: tuple
+    parts: tuple
+    lever_arms: np.ndarray
+    resolution: float
+
+    def link_frames(self, Q: np.ndarray) -> Frames: ...
+
+    def bound_pairs(self, frames: Frames) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def pair_distances(
+        self,
+        frames: Frames,
+        cap: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        closest_only: bool = True,
+        owner: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class Profiles:
+    """Link-obstacle distances at samples along one trajectory: the span and local coordinate
+    ``x`` of each sample ``(k,)``, and ``distance`` ``(k, n_links, n_parts)`` m."""
+
+    span: np.ndarray
+    x: np.ndarray
+    distance: np.ndarray
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Clearance of a batch of trajectories, ``(m,)`` each.
+
+    ``certified`` is a lower bound on the distance over the whole continuous motion (with
+    self-collision on: on the smaller of the obstacle distance and half the self distance);
+    ``sampled`` the smallest distance at the samples (exact); ``time`` when it occurs (s);
+    ``samples`` how many configurations were checked and ``gjk`` how many GJK calls that took.
+    """
+
+    certified: np.ndarray
+    sampled: np.ndarray
+    time: np.ndarray
+    samples: np.ndarray
+    gjk: np.ndarray
+
+
+def clearance(
+    geometry: SampledGeometry,
+    coeffs: np.ndarray,
+    spans: np.ndarray,
+    stop_above: float | np.ndarray = np.inf,
+) -> Clearance:
+    """Certified clearance of a batch of piecewise-quintic trajectories.
+
+    Parameters
+    ----------
+    coeffs : (m, S, 6, dof)
+        Local Taylor coefficients per span (:func:`hybridplan.trajectory.spline.build_batch`).
+    spans : (m, S)
+        Span lengths (s), for the reported times only: clearance is a property of the
+        geometric path, which uniform time scaling leaves unchanged.
+    stop_above : float or (m,)
+        An interval is no longer refined once its bound exceeds this (the swarm only needs
+        to know that a trajectory clears the margin). ``inf`` refines every interval that
+        could hold the minimum down to ``resolution``.
+    """
+    m, n_spans = coeffs.shape[:2]
+    stop_above = np.broadcast_to(np.asarray(stop_above, float), (m,))
+    # (m, S): no point of the arm moves farther per span.
+    travel = travel_bound(coeffs, geometry.lever_arms)
+    count = np.ceil(travel / (_FIRST_GRID * geometry.resolution)).astype(int)
+    count = np.clip(count, 1, _FIRST_GRID_MAX)
+    # First grid: count + 1 points per span (the span ends are shared, evaluated twice).
+    cand = np.repeat(np.repeat(np.arange(m), n_spans), (count + 1).ravel())
+    span = np.repeat(np.tile(np.arange(n_spans), m), (count + 1).ravel())
+    start = np.concatenate([[0], np.cumsum(count.ravel() + 1)[:-1]])
+    step = np.repeat(np.arange(count.size), (count + 1).ravel())
+    x = (np.arange(cand.size) - start[step]) / count.ravel()[step]
+    # The lower bounds settle most intervals of the first grid; exact distances are computed
+    # only at the ends of the others: those whose bound falls below the stop level or below
+    # the trajectory's smallest upper bound (where its minimum may lie).
+    frames = geometry.link_frames(positions(coeffs, cand, span, x))
+    lower, upper = geometry.bound_pairs(frames)
+    lb = lower.min(axis=1, initial=np.inf)
+    cap = np.full(m, np.inf)
+    np.minimum.at(cap, cand, upper.min(axis=1, initial=np.inf))
+    cap = np.minimum(cap, stop_above)
+    same = np.flatnonzero(step[:-1] == step[1:])
+    ic, js, x0, x1 = cand[same], span[same], x[same], x[same + 1]
+    motion = motion_bound(geometry.lever_arms, coeffs, ic, js, x0, x1)
+    loose = 0.5 * (lb[same] + lb[same + 1] - motion) <= cap[ic]
+    needed = np.zeros(x.size, bool)
+    needed[same[loose]] = True
+    needed[same[loose] + 1] = True
+    state = _Search(m)
+    dist = lb.copy()
+    pick = np.flatnonzero(needed)
+    if pick.size:
+        sub = (frames[0][pick], frames[1][pick])
+        subbounds = (lower[pick], upper[pick])
+        # Exact only below the level that could decide the certificate of a neighbour.
+        reach = np.zeros(m)
+        np.maximum.at(reach, ic, motion)
+        dist[pick] = _sample(
+            geometry, coeffs, cand[pick], span[pick], x[pick], cap + reach, state, sub, subbounds
+        )
+    d0, d1 = dist[same], dist[same + 1]
+    certified = np.full(m, np.inf)
+    best = state.best
+    while ic.size:
+        bound = 0.5 * (d0 + d1 - motion)
+        # Settled: the bound clears the stop level, cannot beat the best sample (so it does
+        # not decide the minimum), or the interval is already as fine as the resolution; or a
+        # sample of the trajectory is already below a finite stop level.
+        settled = (bound > stop_above[ic]) | (bound >= best[ic]) | (motion <= geometry.resolution)
+        settled |= np.isfinite(stop_above[ic]) & (best[ic] <= stop_above[ic])
+        np.minimum.at(certified, ic[settled], bound[settled])
+        keep = ~settled
+        ic, js, x0, x1, d0, d1 = (v[keep] for v in (ic, js, x0, x1, d0, d1))
+        if ic.size:
+            xm = 0.5 * (x0 + x1)
+            dm = _sample(geometry, coeffs, ic, js, xm, best, state)
+            ic, js = np.concatenate([ic, ic]), np.concatenate([js, js])
+            x0, x1 = np.concatenate([x0, xm]), np.concatenate([xm, x1])
+            d0, d1 = np.concatenate([d0, dm]), np.concatenate([dm, d1])
+            motion = motion_bound(geometry.lever_arms, coeffs, ic, js, x0, x1)
+    times = np.concatenate([np.zeros((m, 1)), np.cumsum(spans, axis=1)], axis=1)
+    rows = np.arange(m)
+    when = times[rows, state.span] + state.x * spans[rows, np.minimum(state.span, n_spans - 1)]
+    return Clearance(np.minimum(certified, best), best, when, state.samples, state.gjk)
+
+
+def pair_profiles(
+    geometry: SampledGeometry, coeffs: np.ndarray, spacing: float, cap: float
+) -> Profiles:
+    """Every link-obstacle pair's distance at samples of one trajectory's whole motion.
+
+    ``coeffs`` ``(S, 6, dof)`` are the trajectory's span coefficients; consecutive samples
+    are at most ``spacing`` metres of arm motion apart (the bound of :func:`clearance`).
+    Distances are exact (GJK) where they can be below ``cap`` (m); elsewhere a lower bound
+    above ``cap`` stands.
+    """
+    if not (np.isfinite(spacing) and spacing > 0):
+        raise InvalidInput(f"spacing must be a positive distance in metres, got {spacing}")
+    coeffs = coeffs[None]
+    n_spans = coeffs.shape[1]
+    count = np.maximum(
+        np.ceil(travel_bound(coeffs, geometry.lever_arms)[0] / spacing).astype(int), 1
+    )
+    span = np.repeat(np.arange(n_spans), count)
+    x = np.concatenate([np.arange(c) / c for c in count])
+    span, x = np.append(span, n_spans - 1), np.append(x, 1.0)
+    frames = geometry.link_frames(positions(coeffs, np.zeros(span.size, int), span, x))
+    value, _ = geometry.pair_distances(frames, np.full(span.size, cap), closest_only=False)
+    shape = (span.size, len(geometry.links), len(geometry.parts))
+    # Self-collision pairs follow the link-obstacle ones: not wanted here.
+    return Profiles(span, x, value[:, : shape[1] * shape[2]].reshape(shape))
+
+
+def travel_bound(coeffs: np.ndarray, lever_arms: np.ndarray) -> np.ndarray:
+    """``(m, S)`` bound on how far any point of the arm moves within each span (m):
+    ``sum_j max |dq_j/dx| R_j`` with the derivative bounded by its Bernstein hull."""
+    local = np.ascontiguousarray(np.moveaxis(coeffs, 2, -1))  # (m, S, dof, 6)
+    rate = derivative_coeffs(local, 1) @ _BERNSTEIN_4  # (m, S, dof, 5)
+    return np.abs(rate).max(axis=-1) @ lever_arms
+
+
+def motion_bound(
+    lever_arms: np.ndarray,
+    coeffs: np.ndarray,
+    cand: np.ndarray,
+    span: np.ndarray,
+    x0: np.ndarray,
+    x1: np.ndarray,
+) -> np.ndarray:
+    """Bound on how far any point of the arm moves between ``x0`` and ``x1`` of a span:
+    ``sum_j max |dq_j/du| R_j`` over the sub-interval (``u`` in ``[0, 1]``), with the
+    derivative bounded by the Bernstein hull of its restriction to that sub-interval, which
+    tightens as intervals shrink."""
+    c = np.moveaxis(coeffs[cand, span], 1, -1)  # (p, dof, 6)
+    v = derivative_coeffs(c, 1)  # (p, dof, 5): dq/dx
+    # Taylor shift to x0 (repeated synthetic division), then scale to the sub-interval.
+    a = v.copy()
+    shift = x0[:, None]
+    for i in range(4):
+        for k in range(3, i - 1, -1):
+            a[..., k] = a[..., k] + shift * a[..., k + 1]
+    width = (x1 - x0)[:, None]
+    power = width.copy()
+    for r in range(5):
+        a[..., r] = a[..., r] * power
+        power = power * width
+    hull = np.abs(a @ _BERNSTEIN_4).max(axis=-1)  # (p, dof): max |dq/du| on the interval
+    return hull @ lever_arms
+
+
+def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Joint positions ``(p, dof)`` of trajectories ``cand`` on spans ``span`` at local
+    coordinates ``x`` in ``[0, 1]`` (all ``(p,)``)."""
+    c = coeffs[cand, span]  # (p, 6, dof)
+    q = c[:, 5]
+    for r in range(4, -1, -1):
+        q = q * x[:, None] + c[:, r]
+    return q
+
+
+def _sample(
+    geometry: SampledGeometry,
+    coeffs: np.ndarray,
+    cand: np.ndarray,
+    span: np.ndarray,
+    x: np.ndarray,
+    cap: np.ndarray,
+    state: _Search,
+    frames: tuple[np.ndarray, np.ndarray] | None = None,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """Distances at the points ``(cand, span, x)``, exact below ``cap[cand]``; records the
+    best sample of each trajectory in ``state``. ``frames``/``bounds`` may be passed when
+    already computed for these points."""
+    if frames is None:
+        frames = geometry.link_frames(positions(coeffs, cand, span, x))
+    value, calls = geometry.pair_distances(frames, cap[cand], bounds, owner=cand)
+    d = value.min(axis=1, initial=np.inf)
+    np.add.at(state.samples, cand, 1)
+    np.add.at(state.gjk, cand, calls)
+    order = np.lexsort((d, cand))
+    first = order[np.r_[True, cand[order][1:] != cand[order][:-1]]]
+    first = first[d[first] < state.best[cand[first]]]
+    state.best[cand[first]] = d[first]
+    state.span[cand[first]] = span[first]
+    state.x[cand[first]] = x[first]
+    return d
+
+
+class _Search:
+    """Per-trajectory bookkeeping of :meth:`CollisionChecker.clearance`."""
+
+    def __init__(self, m: int) -> None:
+        self.best = np.full(m, np.inf)
+        self.span = np.zeros(m, int)
+        self.x = np.zeros(m)
+        self.samples = np.zeros(m, int)
+        self.gjk = np.zeros(m, int)

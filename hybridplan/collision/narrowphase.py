@@ -1,0 +1,157 @@
+"""The narrow phase: GJK distances (coal) of the pairs the broad phase could not decide.
+
+Each pair keeps its own warm-started distance request: successive calls of a pair are mostly
+neighbouring samples of one trajectory, so its previous solution is a good first guess.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import coal
+import numpy as np
+
+from ..errors import PlanningFailed
+from ..robot import LinkBox
+from .shapes import ConvexObstacle
+
+
+def _warm_request() -> coal.DistanceRequest:
+    request = coal.DistanceRequest()
+    request.gjk_initial_guess = coal.GJKInitialGuess.CachedGuess
+    return request
+
+
+# The cached guess of a fresh request: every trajectory's GJK calls start from it.
+_GUESS = coal.DistanceRequest().cached_gjk_guess.copy()
+_SUPPORT_GUESS = coal.DistanceRequest().cached_support_func_guess.copy()
+
+
+# Witness points feed the refinement's distance gradients: GJK to 1e-10 m instead of the default
+# 1e-6 m (curved shapes such as cylinders otherwise give gradients noisy to ~1e-4), EPA to 1e-8 m
+# (at 1e-9 and below coal 3.0.3's EPA fails on some shallow box-cylinder penetrations and
+# returns -DBL_MAX).
+_PRECISE = coal.DistanceRequest()
+_PRECISE.gjk_tolerance = 1e-10
+_PRECISE.epa_tolerance = 1e-8
+_IMPLAUSIBLE = 1e6  # m: no distance between a robot and its workspace comes near
+
+
+def coal_transform(pose: np.ndarray) -> coal.Transform3s:
+    """A coal transform of a ``(4, 4)`` pose."""
+    tf = coal.Transform3s()
+    tf.setRotation(np.ascontiguousarray(pose[:3, :3]))
+    tf.setTranslation(np.ascontiguousarray(pose[:3, 3]))
+    return tf
+
+
+class NarrowPhase:
+    """coal's distance functors for every link-obstacle pair and self-collision pair (index
+    pairs into ``links``), with one warm-started request per pair."""
+
+    def __init__(
+        self,
+        links: Sequence[LinkBox],
+        parts: Sequence[ConvexObstacle],
+        self_pairs: Sequence[tuple[int, int]],
+    ) -> None:
+        self.link_names = [b.name for b in links]
+        self.n_links, self.n_parts = len(links), len(parts)
+        self.self_pairs = list(self_pairs)
+        self._obs_tf = [coal_transform(p.pose()) for p in parts]
+        # ComputeDistance keeps raw pointers to the shapes: hold them for the object's lifetime.
+        self._link_geoms = [b.coal_geometry() for b in links]
+        self._obs_geoms = [p.coal_geometry() for p in parts]
+        self._pairs = [
+            [coal.ComputeDistance(lg, og) for og in self._obs_geoms] for lg in self._link_geoms
+        ]
+        # One request per pair, seeded with the pair's last GJK result.
+        self._requests = [[_warm_request() for _ in parts] for _ in links]
+        self._self_compute = [
+            coal.ComputeDistance(self._link_geoms[a], self._link_geoms[b])
+            for a, b in self.self_pairs
+        ]
+        self._self_requests = [_warm_request() for _ in self.self_pairs]
+
+    def distances(
+        self,
+        frames: tuple[np.ndarray, np.ndarray],
+        bounds: tuple[np.ndarray, np.ndarray],
+        cap: np.ndarray,
+        closest_only: bool = True,
+        owner: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance of every pair ``(k, L, O)``, exact where it can be below ``cap (k,)``
+        and (with ``closest_only``) where the pair can be the closest of its configuration.
+
+        Elsewhere the pair's lower bound stands: the minimum over pairs is exact when it is below
+        ``cap``, and a valid lower bound otherwise. ``frames`` are the link boxes' rotations and
+        centres (:func:`.kinematics.link_frames`), ``bounds`` their :class:`.broadphase.PairBounds`.
+        Also returns the GJK calls per configuration.
+
+        GJK is warm-started from the pair's previous solution, but only within one trajectory
+        (``owner (k,)``, the trajectory of each configuration; one trajectory when ``None``):
+        each trajectory's calls run together and start from the same guess, so a trajectory's
+        distances do not depend on which others share the batch (a batch split over workers
+        gives the same bits).
+        """
+        k = frames[1].shape[0]
+        lower, upper = bounds
+        if lower.shape[1] == 0:
+            return lower, np.zeros(k, int)
+        limit = np.minimum(upper.min(axis=1), cap) if closest_only else cap
+        # GJK only where the bounds leave the pair undecided (and it could be the closest).
+        rows, pairs = np.nonzero((lower <= limit[:, None]) & (upper > lower))
+        if owner is not None:
+            order = np.argsort(owner[rows], kind="stable")
+            rows, pairs = rows[order], pairs[order]
+            whose = owner[rows].tolist()
+        else:
+            whose = [0] * rows.size
+        value = lower.copy()
+        res = coal.DistanceResult()
+        n_obs = self.n_parts
+        n_link_obs = self.n_links * n_obs
+        rot, centre = frames
+        started: dict[int, int] = {}  # pair -> the trajectory its request's guess comes from
+        for i, p, w in zip(rows.tolist(), pairs.tolist(), whose):
+            if p < n_link_obs:
+                b, o = divmod(p, n_obs)
+                request = self._requests[b][o]
+            else:
+                s = p - n_link_obs
+                request = self._self_requests[s]
+            if started.get(p) != w:
+                started[p] = w
+                request.cached_gjk_guess = _GUESS
+                request.cached_support_func_guess = _SUPPORT_GUESS
+            res.clear()
+            if p < n_link_obs:
+                pose = coal.Transform3s(rot[i, b], centre[i, b])
+                value[i, p] = self._pairs[b][o](pose, self._obs_tf[o], request, res)
+            else:
+                a, b = self.self_pairs[s]
+                pose_a = coal.Transform3s(rot[i, a], centre[i, a])
+                pose_b = coal.Transform3s(rot[i, b], centre[i, b])
+                value[i, p] = 0.5 * self._self_compute[s](pose_a, pose_b, request, res)
+            request.updateGuess(res)
+        return value, np.bincount(rows, minlength=k)
+
+    def precise(
+        self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, witness points on the link and the obstacle, and the normal of one pair,
+        from a precise GJK solve."""
+        res = coal.DistanceResult()
+        pose = coal.Transform3s(frames[0][i, b], frames[1][i, b])
+        d = self._pairs[b][o](pose, self._obs_tf[o], _PRECISE, res)
+        if not abs(d) < _IMPLAUSIBLE:
+            # A failed solve (coal reports -DBL_MAX): the default tolerances instead.
+            res.clear()
+            d = self._pairs[b][o](pose, self._obs_tf[o], coal.DistanceRequest(), res)
+            if not abs(d) < _IMPLAUSIBLE:
+                raise PlanningFailed(
+                    f"coal failed on link {self.link_names[b]!r} and obstacle part {o} "
+                    f"(distance {d})"
+                )
+        return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal

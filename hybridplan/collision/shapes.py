@@ -1,0 +1,307 @@
+"""Obstacles: convex shapes and their unions, in the world frame.
+
+Obstacles are frozen dataclasses in the world frame (the robot base), metres. Each convex one
+gives a coal shape in its own local frame (:meth:`coal_geometry`), the world pose of that frame
+(:meth:`pose`) and an enclosing sphere for cheap culling (:meth:`bounding_sphere`). A non-convex
+obstacle is a :class:`Union` of convex parts; :func:`as_obstacles` turns user input into the flat
+tuple of convex parts the collision checker works on.
+
+The robot's side of a distance, the boxes enclosing its links, is :mod:`hybridplan.robot.links`.
+
+Dataclasses here hold numpy arrays, so they compare by identity (``eq=False``); the arrays are
+read-only copies of the input.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+
+from .._validation import as_float_array, as_rotation, homogeneous
+from ..errors import InvalidInput
+
+__all__ = [
+    "Box",
+    "Capsule",
+    "ConvexHull",
+    "ConvexObstacle",
+    "Cylinder",
+    "Obstacle",
+    "Sphere",
+    "Union",
+    "as_obstacles",
+]
+
+_DEGENERATE_TOL = 1e-9
+
+
+def _positive_scalar(owner: str, name: str, value: object) -> float:
+    return float(as_float_array(f"{owner}.{name}", value, (), positive=True))
+
+
+class _Convex:
+    """Shared behaviour of the convex obstacles (not part of the API)."""
+
+    def convex_parts(self) -> tuple[ConvexObstacle, ...]:
+        """The convex pieces of this obstacle: ``(self,)``."""
+        return (self,)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True, eq=False)
+class Sphere(_Convex):
+    """A ball.
+
+    Parameters
+    ----------
+    radius : float
+        Metres, > 0.
+    center : array_like, shape (3,)
+        World position of the centre, metres.
+    """
+
+    radius: float
+    center: np.ndarray = (0.0, 0.0, 0.0)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", _positive_scalar("Sphere", "radius", self.radius))
+        object.__setattr__(self, "center", as_float_array("Sphere.center", self.center, (3,)))
+
+    def coal_geometry(self) -> coal.Sphere:
+        """A new coal sphere centred at the local origin."""
+        return coal.Sphere(self.radius)
+
+    def pose(self) -> np.ndarray:
+        """``(4, 4)`` world transform of the local frame (a pure translation)."""
+        return homogeneous(np.eye(3), self.center)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """``(center (3,), radius)``: the sphere itself."""
+        return self.center.copy(), self.radius
+
+
+@dataclass(frozen=True, eq=False)
+class Box(_Convex):
+    """A rectangular box.
+
+    Parameters
+    ----------
+    size : array_like, shape (3,)
+        Full edge lengths along the local x, y, z axes, metres, each > 0.
+    center : array_like, shape (3,)
+        World position of the centre, metres.
+    rotation : array_like, shape (3, 3), optional
+        World orientation of the local axes (columns); ``None`` is the identity.
+    """
+
+    size: np.ndarray
+    center: np.ndarray = (0.0, 0.0, 0.0)  # type: ignore[assignment]
+    rotation: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "size", as_float_array("Box.size", self.size, (3,), positive=True))
+        object.__setattr__(self, "center", as_float_array("Box.center", self.center, (3,)))
+        object.__setattr__(self, "rotation", as_rotation("Box.rotation", self.rotation))
+
+    def coal_geometry(self) -> coal.Box:
+        """A new coal box centred at the local origin (coal takes full side lengths)."""
+        return coal.Box(*self.size)
+
+    def pose(self) -> np.ndarray:
+        """``(4, 4)`` world transform of the local frame."""
+        return homogeneous(self.rotation, self.center)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """``(center (3,), radius)``: the centre and the half diagonal."""
+        return self.center.copy(), float(np.linalg.norm(self.size) / 2)
+
+
+@dataclass(frozen=True, eq=False)
+class _Axial(_Convex):
+    """Fields, checks and pose shared by the shapes built around a local z axis."""
+
+    radius: float
+    length: float
+    center: np.ndarray = (0.0, 0.0, 0.0)  # type: ignore[assignment]
+    rotation: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+        object.__setattr__(self, "radius", _positive_scalar(name, "radius", self.radius))
+        object.__setattr__(self, "length", _positive_scalar(name, "length", self.length))
+        object.__setattr__(self, "center", as_float_array(f"{name}.center", self.center, (3,)))
+        object.__setattr__(self, "rotation", as_rotation(f"{name}.rotation", self.rotation))
+
+    def pose(self) -> np.ndarray:
+        """``(4, 4)`` world transform of the local frame."""
+        return homogeneous(self.rotation, self.center)
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder(_Axial):
+    """A solid circular cylinder whose axis is the local z axis.
+
+    Parameters
+    ----------
+    radius, length : float
+        Metres, > 0; the cylinder spans ``z`` in ``[-length/2, length/2]`` locally.
+    center : array_like, shape (3,)
+        World position of the centre, metres.
+    rotation : array_like, shape (3, 3), optional
+        World orientation of the local axes; ``None`` is the identity.
+    """
+
+    def coal_geometry(self) -> coal.Cylinder:
+        """A new coal cylinder along the local z axis."""
+        return coal.Cylinder(self.radius, self.length)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """``(center (3,), radius)`` with radius ``sqrt(r**2 + (length/2)**2)``."""
+        return self.center.copy(), float(np.hypot(self.radius, self.length / 2))
+
+
+@dataclass(frozen=True, eq=False)
+class Capsule(_Axial):
+    """The points within ``radius`` of a segment of ``length`` along the local z axis.
+
+    Parameters
+    ----------
+    radius, length : float
+        Metres, > 0; the segment spans ``z`` in ``[-length/2, length/2]`` locally, and the
+        hemispherical caps add ``radius`` at each end.
+    center : array_like, shape (3,)
+        World position of the segment's midpoint, metres.
+    rotation : array_like, shape (3, 3), optional
+        World orientation of the local axes; ``None`` is the identity.
+    """
+
+    def coal_geometry(self) -> coal.Capsule:
+        """A new coal capsule along the local z axis."""
+        return coal.Capsule(self.radius, self.length)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """``(center (3,), radius)`` with radius ``length/2 + r`` (exact)."""
+        return self.center.copy(), self.length / 2 + self.radius
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexHull(_Convex):
+    """The convex hull of world points.
+
+    Parameters
+    ----------
+    points : array_like, shape (k, 3)
+        World points, metres, ``k >= 4``, spanning a 3-D volume.
+
+    Raises
+    ------
+    InvalidInput
+        If there are fewer than 4 points or they are degenerate: coincident, collinear or
+        coplanar (the smallest singular value of the centred points is below 1e-9 times the
+        largest).
+    """
+
+    points: np.ndarray
+
+    def __post_init__(self) -> None:
+        pts = as_float_array("ConvexHull.points", self.points, (None, 3))
+        if pts.shape[0] < 4:
+            raise InvalidInput(
+                f"ConvexHull.points needs at least 4 points to enclose a volume, got {pts.shape[0]}"
+            )
+        sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+        if sv[0] == 0.0 or sv[2] <= _DEGENERATE_TOL * sv[0]:
+            raise InvalidInput(
+                "ConvexHull.points are degenerate (coincident, collinear or coplanar): they must "
+                f"span a 3-D volume, but the singular values of the centred points are "
+                f"{sv.tolist()} (smallest must exceed {_DEGENERATE_TOL:g} x largest)"
+            )
+        object.__setattr__(self, "points", pts)
+
+    def coal_geometry(self) -> coal.ConvexBase:
+        """A new coal convex hull of the points, in world coordinates (pose is the identity)."""
+        vertices = coal.StdVec_Vec3s()
+        for p in self.points:
+            vertices.append(p)
+        # keepTriangles=False: GJK needs only the vertices and their adjacency.
+        return coal.Convex.convexHull(vertices, False, "")
+
+    def pose(self) -> np.ndarray:
+        """``(4, 4)`` identity: the coal hull is already in world coordinates."""
+        return np.eye(4)
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        """``(center (3,), radius)``: the centroid of the points and the farthest point."""
+        c = self.points.mean(axis=0)
+        return c, float(np.max(np.linalg.norm(self.points - c, axis=1)))
+
+
+ConvexObstacle = Sphere | Box | Cylinder | Capsule | ConvexHull
+
+
+@dataclass(frozen=True, eq=False)
+class Union:
+    """A possibly non-convex obstacle: the union of convex obstacles.
+
+    Parameters
+    ----------
+    parts : sequence of obstacles
+        Non-empty. Nested unions are flattened, so :attr:`parts` holds only convex obstacles.
+    """
+
+    parts: tuple[ConvexObstacle, ...]
+
+    def __post_init__(self) -> None:
+        if isinstance(self.parts, _OBSTACLE_TYPES):
+            raise InvalidInput(
+                f"Union.parts must be a sequence of obstacles, got a single "
+                f"{type(self.parts).__name__}; wrap it in a list"
+            )
+        flat = _flatten("Union.parts", self.parts)
+        if not flat:
+            raise InvalidInput("Union.parts must hold at least one obstacle, got none")
+        object.__setattr__(self, "parts", flat)
+
+    def convex_parts(self) -> tuple[ConvexObstacle, ...]:
+        """The convex pieces, in order."""
+        return self.parts
+
+
+Obstacle = ConvexObstacle | Union
+_OBSTACLE_TYPES = (Sphere, Box, Cylinder, Capsule, ConvexHull, Union)
+
+
+def _flatten(name: str, value: object) -> tuple[ConvexObstacle, ...]:
+    if not isinstance(value, Sequence) or isinstance(value, str):
+        raise InvalidInput(
+            f"{name} must be an obstacle or a sequence of obstacles, got {type(value).__name__}"
+        )
+    out: list[ConvexObstacle] = []
+    for i, item in enumerate(value):
+        if not isinstance(item, _OBSTACLE_TYPES):
+            raise InvalidInput(
+                f"{name}[{i}] must be an obstacle (Sphere, Box, Cylinder, Capsule, ConvexHull or "
+                f"Union), got {type(item).__name__}"
+            )
+        out.extend(item.convex_parts())
+    return tuple(out)
+
+
+def as_obstacles(value: object) -> tuple[ConvexObstacle, ...]:
+    """The flat tuple of convex parts of one obstacle or a sequence of obstacles.
+
+    Parameters
+    ----------
+    value : obstacle or sequence of obstacles
+        An empty sequence gives ``()`` (free space).
+
+    Raises
+    ------
+    InvalidInput
+        Naming the index and type of the first item that is not an obstacle.
+    """
+    if isinstance(value, _OBSTACLE_TYPES):
+        return value.convex_parts()
+    return _flatten("obstacles", value)

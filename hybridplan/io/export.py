@@ -1,0 +1,316 @@
+"""Export a trajectory or a whole plan to plain formats: ROS-style messages, CSV tables, JSON.
+
+Everything here stays at the edge of the package: it reads a :class:`ViaPointSpline` or a
+:class:`PlanResult` and returns built-in Python types (or writes files), nothing imports it back.
+Units are SI with radians, except where ``units="deg"`` asks for degrees explicitly.
+
+- :func:`joint_trajectory`: the layout of ROS ``trajectory_msgs/JointTrajectory`` as a dict.
+- :func:`samples_table` / :func:`write_csv`: time, position, velocity, acceleration and jerk on a
+  uniform grid.
+- :func:`result_dict` / :func:`write_result_json`: the front, the selection, the metrics, the
+  refinement records and the library versions, as strict JSON (no ``NaN``/``Infinity``).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import importlib
+import importlib.metadata
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidInput
+from ..result import PlanResult
+from ..trajectory.spline import ViaPointSpline
+
+__all__ = [
+    "joint_trajectory",
+    "result_dict",
+    "samples_table",
+    "versions",
+    "write_csv",
+    "write_result_json",
+]
+
+_NS_PER_S = 1_000_000_000
+_UNITS = ("rad", "deg")
+_PREFIXES = ("q", "qd", "qdd", "qddd")  # derivative orders 0..3 in the table's column names
+_UNIT_NAMES = {
+    "rad": ("rad", "rad/s", "rad/s^2", "rad/s^3"),
+    "deg": ("deg", "deg/s", "deg/s^2", "deg/s^3"),
+}
+# (key in the output, distribution names to ask importlib.metadata, module to fall back on)
+_PACKAGES = (
+    ("hybridplan", ("hybridplan",), "hybridplan"),
+    ("numpy", ("numpy",), "numpy"),
+    ("scipy", ("scipy",), "scipy"),
+    ("casadi", ("casadi",), "casadi"),
+    ("pinocchio", ("pin", "pinocchio"), "pinocchio"),  # PyPI's wheel is named "pin"
+    ("coal", ("coal",), "coal"),
+)
+
+
+def _names(joint_names: Sequence[str] | None, dof: int) -> list[str]:
+    """``joint_names`` as a list of ``dof`` unique strings (``joint1..`` when ``None``)."""
+    if joint_names is None:
+        return [f"joint{j + 1}" for j in range(dof)]
+    if isinstance(joint_names, str):
+        raise InvalidInput(
+            f"joint_names must be a sequence of {dof} strings, got the single string "
+            f"{joint_names!r}"
+        )
+    names = [str(n) for n in joint_names]
+    if len(names) != dof:
+        raise InvalidInput(
+            f"joint_names has {len(names)} names but the trajectory has {dof} joints"
+        )
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise InvalidInput(f"joint_names must be unique, got duplicates {duplicates}")
+    return names
+
+
+def _positive(name: str, value: object, unit: str) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInput(
+            f"{name} must be a positive number ({unit}), got {type(value).__name__} {value!r}"
+        ) from None
+    if not (math.isfinite(x) and x > 0):
+        raise InvalidInput(f"{name} must be a positive finite number ({unit}), got {value!r}")
+    return x
+
+
+def joint_trajectory(
+    trajectory: ViaPointSpline, joint_names: Sequence[str], dt: float = 0.01
+) -> dict:
+    """The trajectory in the layout of ROS ``trajectory_msgs/JointTrajectory``, as plain types.
+
+    Parameters
+    ----------
+    trajectory : ViaPointSpline
+    joint_names : sequence of dof str
+        For example ``Robot.joint_names``.
+    dt : float
+        Spacing of the points (s), at least 1 ns.
+
+    Returns
+    -------
+    dict
+        ``{"joint_names": [...], "points": [{"positions", "velocities", "accelerations",
+        "effort": [], "time_from_start": {"sec", "nanosec"}}, ...]}`` in SI units and radians.
+        Points sit every ``dt`` from 0 and one always at the end. Times are whole nanoseconds
+        (the message's resolution); each point's values are evaluated at exactly the time it
+        carries, so the message is self-consistent. The last point is stamped at the duration
+        rounded down to the nanosecond (at most 1 ns early, where every derivative the boundary
+        conditions fix is still at its end value to within rounding). The header is left out:
+        stamping it is the publisher's job.
+    """
+    dt = _positive("dt", dt, "s")
+    if dt < 1.0 / _NS_PER_S:
+        raise InvalidInput(f"dt must be at least 1e-9 s (time_from_start resolution), got {dt}")
+    names = _names(joint_names, trajectory.dof)
+    end_ns = math.floor(trajectory.duration * _NS_PER_S)
+    grid_ns = np.rint(np.arange(math.floor(end_ns / (dt * _NS_PER_S)) + 1) * dt * _NS_PER_S)
+    stamps = [int(ns) for ns in grid_ns if ns < end_ns] + [end_ns]
+    t = np.minimum(np.array(stamps, dtype=float) / _NS_PER_S, trajectory.duration)
+    q, qd, qdd = (trajectory(t, nu) for nu in range(3))
+    points = [
+        {
+            "positions": q[k].tolist(),
+            "velocities": qd[k].tolist(),
+            "accelerations": qdd[k].tolist(),
+            "effort": [],
+            "time_from_start": {"sec": ns // _NS_PER_S, "nanosec": ns % _NS_PER_S},
+        }
+        for k, ns in enumerate(stamps)
+    ]
+    return {"joint_names": names, "points": points}
+
+
+def samples_table(
+    trajectory: ViaPointSpline,
+    rate_hz: float = 1000.0,
+    units: str = "rad",
+    joint_names: Sequence[str] | None = None,
+) -> tuple[list[str], np.ndarray]:
+    """Time and the first four derivatives on a uniform grid, one row per sample.
+
+    Parameters
+    ----------
+    trajectory : ViaPointSpline
+    rate_hz : float
+        Samples per second; spacing ``1 / rate_hz`` from ``t = 0``, the end time always included
+        (see :meth:`ViaPointSpline.sample`).
+    units : {"rad", "deg"}
+        Angles of all four derivative orders in radians or degrees; time stays in seconds.
+    joint_names : sequence of dof str, optional
+        Column suffixes; ``joint1 .. joint<dof>`` by default.
+
+    Returns
+    -------
+    header : list of str
+        ``["t", "q_<name>"..., "qd_<name>"..., "qdd_<name>"..., "qddd_<name>"...]``.
+    rows : (k, 1 + 4 * dof) ndarray
+    """
+    rate_hz = _positive("rate_hz", rate_hz, "Hz")
+    if units not in _UNITS:
+        raise InvalidInput(f"units must be one of {_UNITS}, got {units!r}")
+    names = _names(joint_names, trajectory.dof)
+    samples = trajectory.sample(1.0 / rate_hz)
+    blocks = [samples.position, samples.velocity, samples.acceleration, samples.jerk]
+    if units == "deg":
+        blocks = [np.rad2deg(b) for b in blocks]
+    header = ["t"] + [f"{p}_{n}" for p in _PREFIXES for n in names]
+    return header, np.column_stack([samples.t, *blocks])
+
+
+def write_csv(
+    path: str | os.PathLike[str],
+    trajectory: ViaPointSpline,
+    rate_hz: float = 1000.0,
+    units: str = "rad",
+    joint_names: Sequence[str] | None = None,
+) -> Path:
+    """Write :func:`samples_table` as CSV and return the path.
+
+    The header line notes every column's unit (``t [s]``, ``q_joint1 [deg]``,
+    ``qd_joint1 [deg/s]``, ...); values are written with ``repr`` so they read back bit for bit.
+    """
+    header, rows = samples_table(trajectory, rate_hz, units, joint_names)
+    dof = trajectory.dof
+    unit_of = ["s"] + [u for u in _UNIT_NAMES[units] for _ in range(dof)]
+    path = Path(path)
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([f"{h} [{u}]" for h, u in zip(header, unit_of)])
+        writer.writerows([repr(v) for v in row] for row in rows.tolist())
+    return path
+
+
+def _jsonable(value: Any, lenient: bool = False) -> Any:
+    """``value`` with arrays, tuples, numpy scalars and dataclasses turned into JSON types.
+
+    Non-finite floats become ``None`` (strict JSON has no ``NaN``/``Infinity``). A type with no
+    JSON form raises ``TypeError`` rather than being stringified silently, unless ``lenient``
+    (used for the configuration only, a record whose fields may grow) makes it its ``repr``.
+    """
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, (int, np.integer)) and not isinstance(value, np.bool_):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist(), lenient)
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v, lenient) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v, lenient) for v in value]
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = dataclasses.fields(value)
+        return {f.name: _jsonable(getattr(value, f.name), lenient) for f in fields}
+    if lenient:
+        return repr(value)
+    raise TypeError(f"no JSON form for {type(value).__name__}: {value!r}")
+
+
+def _front_dict(front: Any) -> dict:
+    return {
+        "intervals": _jsonable(front.intervals),
+        "objectives": _jsonable(front.objectives),
+        "violation": _jsonable(front.violation),
+        "membership": _jsonable(front.membership),
+        "clearance": _jsonable(front.clearance),
+    }
+
+
+def _version(distributions: Sequence[str], module: str) -> str | None:
+    for dist in distributions:
+        try:
+            return importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    try:
+        return str(importlib.import_module(module).__version__)
+    except (ImportError, AttributeError):
+        return None
+
+
+def versions() -> dict[str, str | None]:
+    """Installed versions of hybridplan and the libraries it relies on (``None`` if absent)."""
+    return {key: _version(dists, module) for key, dists, module in _PACKAGES}
+
+
+def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) -> dict:
+    """A :class:`PlanResult` as JSON-ready built-in types (strict JSON: no NaN or Infinity).
+
+    Units are SI: objectives ``[S1, S2]`` in s and rad/s^3, intervals in s, clearance in m.
+    Non-finite numbers become ``None``: ``clearance`` without obstacles (``inf``), the membership
+    of infeasible members (``nan``).
+
+    Keys: ``front`` (``intervals`` (m, n_h), ``objectives`` (m, 2), ``violation``, ``membership``,
+    ``clearance``), ``selected``, ``success``, ``message``, ``seed``, ``evaluations``,
+    ``clearance`` (the selected member's), ``trajectory`` (the selected one: ``joint_names``,
+    ``via`` (n, dof) rad, ``mode``, ``intervals`` (the decision vector), ``times`` with the virtual
+    points, ``via_times``, ``duration``, ``jerk_rms`` per joint), ``metrics`` (every field of
+    :class:`Metrics`), ``history``, ``timings`` (s), ``refinements`` (every field of each
+    :class:`hybridplan.refine.Refinement`), ``swarm_front`` (its objectives, or ``None`` without
+    refinement), ``swarm_metrics``, ``config`` (the :class:`PlannerConfig`, or ``None``) and
+    ``versions``.
+    """
+    trajectory = result.trajectory
+    names = _names(joint_names, trajectory.dof)
+    config = None if result.config is None else _jsonable(result.config, lenient=True)
+    swarm_front = result.swarm_front
+    return {
+        "front": _front_dict(result.front),
+        "selected": int(result.selected),
+        "success": bool(result.success),
+        "message": str(result.message),
+        "seed": _jsonable(result.seed),
+        "evaluations": int(result.evaluations),
+        "clearance": _jsonable(result.clearance),
+        "trajectory": {
+            "joint_names": names,
+            "via": _jsonable(trajectory.via),
+            "mode": trajectory.mode,
+            "intervals": _jsonable(trajectory.decision),
+            "times": _jsonable(trajectory.times),
+            "via_times": _jsonable(trajectory.via_times),
+            "duration": float(trajectory.duration),
+            "jerk_rms": _jsonable(trajectory.jerk_rms),
+        },
+        "metrics": _jsonable(result.metrics),
+        "history": _jsonable(result.history),
+        "timings": _jsonable(dict(result.timings)),
+        "refinements": [_jsonable(r) for r in result.refinements],
+        "swarm_front": (
+            None if swarm_front is None else {"objectives": _jsonable(swarm_front.objectives)}
+        ),
+        "swarm_metrics": _jsonable(result.swarm_metrics),
+        "config": config,
+        "versions": versions(),
+    }
+
+
+def write_result_json(
+    path: str | os.PathLike[str], result: PlanResult, joint_names: Sequence[str] | None = None
+) -> Path:
+    """Write :func:`result_dict` as strict JSON (``allow_nan=False``, indented) and return the
+    path."""
+    path = Path(path)
+    data = result_dict(result, joint_names)
+    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    return path

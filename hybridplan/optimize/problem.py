@@ -1,0 +1,253 @@
+"""TrajectoryProblem: the decision vector ``h`` to objectives and constraint violation, in batch."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .._validation import as_float_array
+from ..collision import CollisionChecker
+from ..config import BoundaryConditions, Limits, VirtualPoints, check_interval_bounds
+from ..errors import InvalidInput
+from ..trajectory.limits import Extrema, extrema, limit_check
+from ..trajectory.spline import Construction, ViaPointSpline, build_batch, n_intervals
+
+# Length scale of the collision penalty: 1 for touching the margin, +1 per 10 cm beyond it.
+_COLLISION_SCALE = 0.1
+
+
+def collision_term(clearance: np.ndarray, margin: float) -> np.ndarray:
+    """``lambda(d)`` of eq. (2): 0 when the certified clearance exceeds the margin, else
+    ``1 + (margin - clearance) / 0.1 m``, so deeper collisions rank as more infeasible."""
+    return np.where(clearance > margin, 0.0, 1.0 + (margin - clearance) / _COLLISION_SCALE)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Objectives and constraint violation of a batch of candidates.
+
+    Attributes
+    ----------
+    objectives : (m, 2)
+        ``(S1, S2)``: duration (s) and summed RMS jerk (rad/s^3).
+    violation : (m,)
+        ``cv`` of eq. (2) with fixed scales: the sum over joints and derivative orders of the
+        excess over the limit divided by the half-width of the allowed band (the limit itself for
+        velocity, acceleration and jerk). ``0`` means feasible.
+    excess : (m, 4, dof)
+        The scaled excess per derivative order (position, velocity, acceleration, jerk) and joint.
+    time_scale : (m,)
+        The smallest factor on every interval that meets the velocity, acceleration and jerk
+        limits exactly (``< 1``: the candidate could run faster; ``inf``: it leaves the position
+        limits, which no time scaling repairs). See
+        :func:`hybridplan.trajectory.limits.limit_check`.
+    clearance : (m,)
+        Certified minimum distance (m) between the arm and the obstacles over the whole motion
+        (``inf`` without obstacles), refined only as far as needed to decide the margin.
+    collision : (m,)
+        The collision term ``lambda(d)`` of eq. (2) included in ``violation``: 0 when the
+        certified clearance exceeds the margin, else ``1 + (margin - clearance) / 0.1 m``.
+    """
+
+    objectives: np.ndarray
+    violation: np.ndarray
+    excess: np.ndarray
+    time_scale: np.ndarray
+    clearance: np.ndarray
+    collision: np.ndarray
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.violation == 0.0
+
+    def take(self, index: np.ndarray) -> Evaluation:
+        """The evaluation of the candidates ``index`` (indices or a boolean mask), in that order."""
+        return Evaluation(*(getattr(self, f.name)[index] for f in fields(self)))
+
+    @staticmethod
+    def concatenate(parts: Sequence[Evaluation]) -> Evaluation:
+        """The evaluations of consecutive batches as one, rows in the order given."""
+        if not parts:
+            raise InvalidInput("concatenate needs at least one Evaluation")
+        return Evaluation(
+            *(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Evaluation))
+        )
+
+
+class TrajectoryProblem:
+    """The bi-objective problem of eq. (1) for fixed via-points and limits.
+
+    Parameters
+    ----------
+    via : (n, dof) array_like
+        Via-points in radians, ``n >= 2``.
+    limits : Limits
+        With ``position`` set (the planner fills it from the robot when it is ``None``).
+    interval_bounds : (low, high)
+        Bounds on every decision interval in seconds.
+    virtual_points : {"free", "midpoint"}
+    boundary : BoundaryConditions, optional
+    collision : CollisionChecker, optional
+        Obstacles to avoid; their term ``lambda(d)`` of eq. (2) joins the violation.
+    margin : float
+        Required certified clearance (m); ``lambda`` is positive when the clearance is ``<=``
+        the margin.
+    """
+
+    def __init__(
+        self,
+        via: object,
+        limits: Limits,
+        interval_bounds: tuple[float, float] = (0.05, 5.0),
+        virtual_points: VirtualPoints = "free",
+        boundary: BoundaryConditions | None = None,
+        collision: CollisionChecker | None = None,
+        margin: float = 0.0,
+    ) -> None:
+        via_arr = as_float_array("via", via, (None, None))
+        if via_arr.shape[0] < 2:
+            raise InvalidInput(
+                f"via needs at least 2 via-points (rows of shape (n, dof)), got {via_arr.shape[0]}"
+            )
+        if not isinstance(limits, Limits):
+            raise InvalidInput(f"limits must be a hybridplan.Limits, got {type(limits).__name__}")
+        dof = via_arr.shape[1]
+        if limits.dof != dof:
+            raise InvalidInput(
+                f"limits are given for {limits.dof} joints but via has shape {via_arr.shape} "
+                f"({dof} joints)"
+            )
+        if limits.position is None:
+            raise InvalidInput("limits.position must be set (the planner fills it from the robot)")
+        low, high = limits.position[:, 0], limits.position[:, 1]
+        outside = np.argwhere((via_arr < low) | (via_arr > high))
+        if outside.size:
+            k, j = (int(i) for i in outside[0])
+            raise InvalidInput(
+                f"via[{k}, {j}] = {via_arr[k, j]:.6g} rad ({np.rad2deg(via_arr[k, j]):.6g} deg) is "
+                f"outside the position limits of joint {j}: [{low[j]:.6g}, {high[j]:.6g}] rad"
+            )
+        self.via = via_arr
+        self.limits = limits
+        self.virtual_points: VirtualPoints = virtual_points
+        self.boundary = boundary if boundary is not None else BoundaryConditions()
+        # (2, 3, dof): [start, end] x [velocity, acceleration, jerk], SI.
+        self.boundary_array = self.boundary.as_array(dof)
+        if virtual_points not in ("free", "midpoint"):
+            raise InvalidInput(
+                f"virtual_points must be 'free' or 'midpoint', got {virtual_points!r}"
+            )
+        shortest, longest = check_interval_bounds(interval_bounds)
+        self.n_var = n_intervals(via_arr.shape[0], virtual_points)
+        self.lower = np.full(self.n_var, shortest)
+        self.upper = np.full(self.n_var, longest)
+        # (4, dof) bands: position bounds, then +/- velocity, acceleration and jerk limits.
+        self.band_upper = np.stack([high, limits.velocity, limits.acceleration, limits.jerk])
+        self.band_lower = np.stack([low, -limits.velocity, -limits.acceleration, -limits.jerk])
+        self.band_scale = 0.5 * (self.band_upper - self.band_lower)
+        self.band_mid = 0.5 * (self.band_upper + self.band_lower)
+        if not (np.isfinite(margin) and margin >= 0):
+            raise InvalidInput(f"margin must be a distance >= 0 in metres, got {margin}")
+        self.collision = collision
+        self.margin = float(margin)
+        if collision is not None:
+            self._check_via_clearance()
+
+    def _check_via_clearance(self) -> None:
+        """Every trajectory passes through the via-points: one in collision makes all fail."""
+        found = self.collision.distances(self.via)
+        bad = np.flatnonzero(found.distance <= self.margin)
+        if bad.size:
+            k = int(bad[0])
+            which = "start" if k == 0 else ("end" if k == self.via.shape[0] - 1 else "via")
+            raise InvalidInput(
+                f"obstacle {int(self.collision.owner[found.obstacle[k]])} is "
+                f"{found.distance[k]:.4g} m from link "
+                f"{self.collision.links[int(found.link[k])].name!r} at the {which} configuration "
+                f"via[{k}] (margin {self.margin} m): no trajectory through it can avoid it"
+            )
+        close = np.flatnonzero(self.collision.self_distances(self.via) <= 2.0 * self.margin)
+        if close.size:
+            k = int(close[0])
+            raise InvalidInput(
+                f"via[{k}] puts two non-neighbouring link boxes within twice the margin of each "
+                "other (self-collision): no trajectory through it can avoid it"
+            )
+
+    @property
+    def dof(self) -> int:
+        return int(self.via.shape[1])
+
+    @property
+    def reference_point(self) -> np.ndarray:
+        """A fixed hypervolume reference: the longest duration and the jerk bound.
+
+        Every feasible trajectory has ``S1 <= n_h * high`` and, since an RMS never exceeds a
+        peak, ``S2 <= sum(limits.jerk)``.
+        """
+        return np.array([self.upper.sum(), float(self.limits.jerk.sum())])
+
+    def check_candidates(self, X: object) -> np.ndarray:
+        """``X`` as a read-only ``(m, n_var)`` array of positive intervals, or
+        :class:`InvalidInput`."""
+        arr = as_float_array("X", X, (None, self.n_var))
+        if np.any(arr <= 0):
+            raise InvalidInput("X must hold strictly positive intervals (seconds)")
+        return arr
+
+    def build(self, X: object) -> Construction:
+        """The splines of candidates ``X`` ``(m, n_var)`` in batch (span coefficients, control
+        points, objectives): :func:`hybridplan.trajectory.spline.build_batch`."""
+        X = self.check_candidates(X)
+        return build_batch(X, self.via, self.boundary_array, self.virtual_points)
+
+    def evaluate(self, X: object) -> Evaluation:
+        """Objectives and exact constraint violation of candidates ``X`` ``(m, n_var)``."""
+        built = self.build(X)
+        check = limit_check(built.coeffs, built.intervals, self.band_lower, self.band_upper)
+        excess = check.excess / self.band_scale
+        objectives = np.stack([built.duration, built.jerk_objective], axis=1)
+        clearance = self._clearance(built.coeffs, built.intervals, stop_above=self.margin)
+        collision = collision_term(clearance, self.margin)
+        violation = excess.sum(axis=(1, 2)) + collision
+        return Evaluation(objectives, violation, excess, check.time_scale, clearance, collision)
+
+    def _clearance(self, coeffs: np.ndarray, spans: np.ndarray, stop_above: float) -> np.ndarray:
+        if self.collision is None:
+            return np.full(coeffs.shape[0], np.inf)
+        return self.collision.clearance(coeffs, spans, stop_above).certified
+
+    def certified_clearance(self, X: object) -> np.ndarray:
+        """Certified clearance (m) of candidates ``X``, refined to the checker's resolution
+        wherever the minimum may lie (not only as far as the margin needs)."""
+        built = self.build(X)
+        return self._clearance(built.coeffs, built.intervals, stop_above=np.inf)
+
+    def time_scaled_copies(
+        self, X: np.ndarray, evaluation: Evaluation
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each candidate with every interval multiplied by its exact :attr:`Evaluation.time_scale`.
+
+        The copies lie on the boundary of the velocity/acceleration/jerk limits and their
+        objectives follow from the scaling law (``S1 -> c S1``, ``S2 -> c**-3 S2``), so they
+        cost no evaluation. A relative margin of 1e-9 on ``c`` keeps them inside the limits
+        despite rounding. Copies outside the interval bounds, or of candidates that leave the
+        position limits, are dropped. Time scaling leaves the geometric path unchanged, so a
+        copy keeps its original's clearance and collision term. Returns ``(X, F, CV)``.
+        """
+        c = evaluation.time_scale * (1.0 + 1e-9)
+        scaled = X * c[:, None]
+        ok = np.isfinite(c) & np.all((scaled >= self.lower) & (scaled <= self.upper), axis=1)
+        factors = np.stack([c[ok], c[ok] ** -3.0], axis=1)
+        return scaled[ok], evaluation.objectives[ok] * factors, evaluation.collision[ok]
+
+    def extrema(self, X: object) -> Extrema:
+        """Exact extrema ``(m, 4, dof)`` of position, velocity, acceleration and jerk."""
+        built = self.build(X)
+        return extrema(built.coeffs, built.intervals)
+
+    def spline(self, h: object) -> ViaPointSpline:
+        """The trajectory of one decision vector ``h`` ``(n_var,)``."""
+        return ViaPointSpline(self.via, h, self.virtual_points, self.boundary)

@@ -1,0 +1,216 @@
+"""The exchange loop: exact limits and certified clearance in a smooth NLP, round by round.
+
+The largest value of a derivative over a span is not a smooth function of ``h``, but its value
+at a local coordinate ``x`` is. Each round imposes the limits at the critical points (span ends
+and stationary points, :func:`hybridplan.trajectory.limits.critical_points`) of the current
+iterate whose value reaches half its band; at an interior point the value is taken one symbolic
+Newton step toward the moving stationary point (:class:`.nlp.EpsilonNLP`), so the constraint
+follows the peak to second order. After each solve the exact check of
+:meth:`TrajectoryProblem.evaluate` decides, and a failed check starts a round with the new
+iterate's critical points. The NLP's limits sit a relative ``1e-8`` inside the true ones so that
+Ipopt's tolerance cannot leave the solution outside them.
+
+Obstacles the same way: each round constrains every link-obstacle pair's local minima (in time)
+along the current iterate, sampled a quarter of the collision resolution of arm motion apart,
+with the points of earlier rounds, to at least a target a little above the margin. The exact
+certificate of the result decides; where it falls short of the margin, the next round raises the
+target by the shortfall.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...config import RefineConfig
+from ...errors import InvalidInput
+from ...trajectory.limits import critical_points
+from ...trajectory.polynomial import derivative_coeffs, horner
+from ...trajectory.spline import Construction
+from ..problem import Evaluation, TrajectoryProblem
+from .nlp import DistanceSet, EpsilonNLP, LimitSet
+from .records import Objective, Solution, SolveOutcome
+
+# A critical point joins the working set when its value reaches this fraction of its band.
+_ACTIVATION = 0.5
+# Distance working set: samples every quarter resolution of arm motion, local minima below
+# the target plus this band (m) are constrained.
+_SAMPLES_PER_RESOLUTION = 4
+_DISTANCE_BAND = 0.05
+# The first distance target sits this many collision resolutions above the margin; a round
+# whose certificate falls short raises it by the shortfall.
+_CLEARANCE_BACKOFF = 0.1
+
+
+class ExchangeLoop:
+    """Solves of one :class:`TrajectoryProblem`: minimise one objective, the other within a
+    budget, every limit exact and the clearance certified (the NLP is built on one symbolic
+    spline, reused by every solve)."""
+
+    def __init__(self, problem: TrajectoryProblem, config: RefineConfig) -> None:
+        self.problem = problem
+        self.config = config
+        self.nlp = EpsilonNLP(problem, config)
+
+    def solve(self, h0: object, minimise: Objective, budget: float = math.inf) -> Solution:
+        """Minimise ``"time"`` (S1) or ``"jerk"`` (S2) from ``h0``, the other objective at most
+        ``budget`` (``inf``: no bound), with the exact limits enforced by the exchange loop."""
+        if minimise not in ("time", "jerk"):
+            raise InvalidInput(f"minimise must be 'time' or 'jerk', got {minimise!r}")
+        problem = self.problem
+        start = self.member(h0)
+        resolution = problem.collision.resolution if problem.collision else 0.0
+        # Distances are held at sampled local minima, which move as h changes: the target's
+        # head room over the margin absorbs that, and grows where a certificate falls short.
+        target = problem.margin + _CLEARANCE_BACKOFF * resolution
+        status, iterations = "", 0
+        candidate, distances = start, None
+        for round_ in range(1, self.config.max_rounds + 1):
+            built = problem.build(candidate[None])
+            limits = self._limit_set(built)
+            distances = self._distance_set(built, target, distances)
+            solver, lbg, ubg = self.nlp.build(limits, distances, minimise, budget)
+            sol = solver(x0=candidate, lbx=problem.lower, ubx=problem.upper, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
+            raw = np.asarray(sol["x"], dtype=float).ravel()
+            if not np.all(np.isfinite(raw)):
+                message = f"Ipopt returned no usable point ({status}) in round {round_}"
+                found = problem.evaluate(candidate[None])
+                outcome = SolveOutcome.NO_USABLE_POINT
+                return Solution(candidate, found, outcome, status, iterations, round_, message)
+            candidate, found = self._within_budget(raw, minimise, budget)
+            if found.violation[0] == 0:
+                message = f"Ipopt: {status}"
+                outcome = SolveOutcome.CONVERGED
+                return Solution(candidate, found, outcome, status, iterations, round_, message)
+            if not stats["success"] and status != "Solved_To_Acceptable_Level":
+                return Solution(
+                    candidate,
+                    found,
+                    SolveOutcome.SOLVER_FAILED,
+                    status,
+                    iterations,
+                    round_,
+                    f"Ipopt failed ({status}) in round {round_}",
+                )
+            if found.collision[0] > 0 and found.clearance[0] > target - resolution:
+                # Clear at the constrained points, but the certificate fell short of the
+                # margin: aim higher by the shortfall.
+                shortfall = problem.margin - found.clearance[0]
+                target += shortfall + _CLEARANCE_BACKOFF * resolution
+        return Solution(
+            candidate,
+            found,
+            SolveOutcome.ROUNDS_EXHAUSTED,
+            status,
+            iterations,
+            self.config.max_rounds,
+            f"the exact check still fails after {self.config.max_rounds} rounds "
+            f"(cv = {found.violation[0]:.3g})",
+        )
+
+    def member(self, h: object) -> np.ndarray:
+        """One decision vector ``h`` checked and clipped to the interval bounds (within
+        rounding of them), or :class:`InvalidInput`."""
+        problem = self.problem
+        arr = np.asarray(h, dtype=float)
+        if arr.shape != (problem.n_var,):
+            raise InvalidInput(
+                f"h must be one decision vector of shape ({problem.n_var},), got shape {arr.shape}"
+            )
+        arr = problem.check_candidates(arr[None])[0]
+        slack = 1e-12 * problem.upper
+        if np.any(arr < problem.lower - slack) or np.any(arr > problem.upper + slack):
+            raise InvalidInput(
+                f"h = {arr} s leaves the interval bounds [{problem.lower[0]}, {problem.upper[0]}]"
+            )
+        return np.clip(arr, problem.lower, problem.upper)
+
+    def _within_budget(
+        self, h: np.ndarray, minimise: Objective, budget: float
+    ) -> tuple[np.ndarray, Evaluation]:
+        """Clip to the interval bounds and remove a budget overshoot of rounding size by uniform
+        time scaling (``S1 -> c S1``, ``S2 -> c**-3 S2``), which the limit back-off absorbs.
+        Returns the candidate and its exact evaluation."""
+        problem = self.problem
+        h = np.clip(h, problem.lower, problem.upper)
+        found = problem.evaluate(h[None])
+        F = found.objectives[0]
+        if minimise == "jerk" and F[0] > budget:
+            scaled = h * (budget / F[0]) * (1.0 - 1e-15)
+        elif minimise == "time" and F[1] > budget:
+            scaled = h * (F[1] / budget) ** (1.0 / 3.0) * (1.0 + 1e-15)
+        else:
+            return h, found
+        if not np.all((scaled >= problem.lower) & (scaled <= problem.upper)):
+            return h, found
+        return scaled, problem.evaluate(scaled[None])
+
+    def _limit_set(self, built: Construction) -> LimitSet:
+        """The critical points of one iterate (its spline ``built``, a batch of one) whose value
+        reaches :data:`_ACTIVATION` of the band."""
+        problem = self.problem
+        local = np.moveaxis(built.coeffs[0], 1, -1)  # (S, dof, 6)
+        spans = built.intervals[0]
+        n_spans = spans.shape[0]
+        found: list[tuple[np.ndarray, ...]] = []
+        for order, x in enumerate(p[0] for p in critical_points(built.coeffs)):  # (S, dof, K)
+            poly = derivative_coeffs(local, order) / spans[:, None, None] ** order
+            value = horner(poly, x)
+            level = np.abs(value - problem.band_mid[order][None, :, None])
+            level /= problem.band_scale[order][None, :, None]
+            # A missing root stands in as its piece's left end: keep only the span ends and
+            # true stationary points, each once.
+            slope_poly = derivative_coeffs(local, order + 1)
+            slope = horner(slope_poly, x)
+            scale = np.abs(slope_poly).sum(axis=-1, keepdims=True)
+            stationary = (np.abs(slope) <= 1e-8 * scale) | (x == 0.0) | (x == 1.0)
+            bend = horner(derivative_coeffs(local, order + 2), x)
+            same = np.abs(x[..., :, None] - x[..., None, :]) <= 1e-12
+            repeat = np.any(np.tril(same, -1), axis=-1)
+            s, j, k = np.nonzero((level >= _ACTIVATION) & stationary & ~repeat)
+            xs = x[s, j, k]
+            # Right ends are the next span's left ends, or the end of the motion (fixed); the
+            # start of the motion and the position at the real via-points are fixed too.
+            drop = (xs == 1.0) | ((xs == 0.0) & (s == 0))
+            if order == 0:
+                drop |= (xs == 0.0) & (s >= 2) & (s <= n_spans - 2)
+            ok = ~drop
+            found.append((s[ok], j[ok], np.full(int(ok.sum()), order), xs[ok], bend[s, j, k][ok]))
+        span, joint, order_, x, curvature = (np.concatenate(parts) for parts in zip(*found))
+        return LimitSet(span, joint, order_, x, curvature)
+
+    def _distance_set(
+        self, built: Construction, target: float, previous: DistanceSet | None
+    ) -> DistanceSet | None:
+        """Local minima (in time) of every pair's distance along one iterate (its spline
+        ``built``) below ``target + band``, with the points of earlier rounds (a step can bring
+        the arm close elsewhere)."""
+        checker = self.problem.collision
+        if checker is None:
+            return None
+        spacing = checker.resolution / _SAMPLES_PER_RESOLUTION
+        profiles = checker.pair_profiles(built.coeffs[0], spacing, target + _DISTANCE_BAND)
+        d = profiles.distance  # (k, L, O)
+        edge = np.full((1,) + d.shape[1:], np.inf)
+        before, after = np.concatenate([edge, d[:-1]]), np.concatenate([d[1:], edge])
+        low = (d <= before) & (d <= after) & (d < target + _DISTANCE_BAND)
+        sample, link, part = np.nonzero(low)
+        points = {
+            (int(profiles.span[i]), float(profiles.x[i]), int(b), int(o))
+            for i, b, o in zip(sample.tolist(), link.tolist(), part.tolist())
+        }
+        if previous is not None:
+            points |= {
+                (int(s), float(x), b, o)
+                for s, x, (b, o) in zip(previous.span, previous.x, previous.pairs)
+            }
+        ordered = sorted(points)
+        return DistanceSet(
+            np.array([p[0] for p in ordered], int),
+            np.array([p[1] for p in ordered]),
+            [(p[2], p[3]) for p in ordered],
+            target,
+        )
