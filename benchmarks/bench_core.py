@@ -17,9 +17,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 import hybridplan as hp
-from hybridplan import cmopso, paper
-from hybridplan.spline import build_batch
-from hybridplan.symbolic import evaluate_symbolic
+from hybridplan import paper
+from hybridplan.optimize import cmopso
+from hybridplan.trajectory.spline import build_batch
+from hybridplan.trajectory.symbolic import evaluate_symbolic
 
 VIA = paper.via()
 LIMITS = paper.limits()
@@ -165,7 +166,7 @@ def min_time_reference(problem: hp.TrajectoryProblem, swarm_min: float, start: n
 
 def hp_sp_deg(r: hp.PlanResult) -> float:
     """SP with the jerk objective in deg/s^3, the paper's units."""
-    from hybridplan.pareto import spacing
+    from hybridplan.optimize.pareto import spacing
 
     F = r.front.objectives[r.front.violation == 0].copy()
     F[:, 1] = np.rad2deg(F[:, 1])

@@ -16,15 +16,16 @@ import numpy as np
 from bench_core import median_time  # the same timing helper, side by side in benchmarks/
 
 import hybridplan as hp
-from hybridplan import geometry, paper
+from hybridplan import paper
 from hybridplan.collision import CollisionChecker
-from hybridplan.spline import build_batch
+from hybridplan.robot import puma560_link_boxes
+from hybridplan.trajectory.spline import build_batch
 
 
 def evaluation_rates(scene: str, repeats: int) -> None:
     via, obstacles = paper.obstacle_scene(scene)
     robot = hp.puma560()
-    links = geometry.puma560_link_boxes()
+    links = puma560_link_boxes()
     checker = CollisionChecker(robot, obstacles, links)
     plain = hp.TrajectoryProblem(via, paper.limits())
     guarded = hp.TrajectoryProblem(via, paper.limits(), collision=checker)

@@ -25,10 +25,10 @@ import numpy as np
 
 import hybridplan as hp
 from hybridplan import paper
-from hybridplan.distance import pair_distance_gradient, pair_distance_gradients
-from hybridplan.geometry import puma560_link_boxes
-from hybridplan.pareto import hypervolume_2d
-from hybridplan.reproduce import rejection_reason
+from hybridplan.collision.gradients import pair_distance_gradient, pair_distance_gradients
+from hybridplan.optimize.pareto import hypervolume_2d
+from hybridplan.paper.reproduce import rejection_reason
+from hybridplan.robot import puma560_link_boxes
 
 
 def _config(refine: str, seed: int, swarm: hp.SwarmConfig) -> hp.PlannerConfig:

@@ -26,10 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 import hybridplan as hp
-from hybridplan import geometry, paper
+from hybridplan import paper
 from hybridplan.collision import CollisionChecker
-from hybridplan.pareto import hypervolume_2d, spacing, spread, unique_rows_mask
-from hybridplan.problem import TrajectoryProblem
+from hybridplan.optimize.pareto import hypervolume_2d, spacing, spread, unique_rows_mask
+from hybridplan.optimize.problem import TrajectoryProblem
+from hybridplan.robot import puma560_link_boxes
 
 try:
     from pymoo.algorithms.moo.cmopso import CMOPSO
@@ -138,7 +139,7 @@ def make_problem(via: np.ndarray, obstacles: tuple) -> TrajectoryProblem:
         checker = CollisionChecker(
             robot,
             obstacles,
-            geometry.puma560_link_boxes(),
+            puma560_link_boxes(),
             cfg.collision_resolution,
             cfg.self_collision,
         )

@@ -22,7 +22,7 @@ from bench_core import median_time  # the same timing helper, side by side in be
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.collision import CollisionChecker
-from hybridplan.geometry import puma560_link_boxes
+from hybridplan.robot import puma560_link_boxes
 
 
 def random_via(n: int, rng: np.random.Generator) -> np.ndarray:

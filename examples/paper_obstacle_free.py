@@ -26,8 +26,8 @@ import numpy as np
 
 import hybridplan as hp
 from hybridplan import paper, plotting
-from hybridplan.pareto import spacing, spread
-from hybridplan.reproduce import (
+from hybridplan.optimize.pareto import spacing, spread
+from hybridplan.paper.reproduce import (
     add_run_options,
     refinement_setting,
     refinement_summary,
@@ -294,7 +294,10 @@ def _note(result: hp.PlanResult, limits: hp.Limits, member: int, refine: str) ->
 def _is_anchor(result: hp.PlanResult, duration: float) -> bool:
     """Whether a member of this duration (s) is the refinement's accepted fastest anchor."""
     return any(
-        r.budget == "none" and r.accepted and abs(r.after[0] - duration) <= 1e-9
+        r.kind is hp.SolveKind.ANCHOR
+        and r.minimised == "time"
+        and r.accepted
+        and abs(r.after[0] - duration) <= 1e-9
         for r in result.refinements
     )
 

@@ -32,8 +32,8 @@ import numpy as np
 import hybridplan as hp
 from hybridplan import paper, plotting
 from hybridplan.collision import CollisionChecker
-from hybridplan.geometry import Box, Cylinder, Sphere, puma560_link_boxes
-from hybridplan.reproduce import (
+from hybridplan.collision.shapes import Box, Cylinder, Sphere
+from hybridplan.paper.reproduce import (
     add_run_options,
     refinement_setting,
     refinement_summary,
@@ -353,7 +353,7 @@ def _note(margin: float, refine: str) -> list[str]:
         "    here, PlannerConfig's default), a lower bound on the link-obstacle distance over the",
         "    whole continuous motion, not only at samples. With a zero margin the fastest members",
         "    skim the obstacles by millimetres; a real cell would set PlannerConfig.margin.",
-        "  * The link boxes' cross sections are estimates (hybridplan.geometry), the static",
+        "  * The link boxes' cross sections are estimates (hybridplan.robot.puma560), the static",
         "    pedestal is not modelled, and the tool is the wrist centre (Corke's PUMA560 model):",
         "    the end-effector path in the figures is the wrist centre's.",
         "  * The paper's limits are checked exactly (Table IV, as in section 5.1); the paper's",
@@ -443,14 +443,14 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
 
     robot = hp.puma560()
-    links = puma560_link_boxes()
+    links = robot.links  # the PUMA560 carries its boxes (hybridplan.robot.puma560_link_boxes)
     limits = paper.limits()
     config = run_config(args)
     lines = [
         "hybridplan: Zhang & Shi (2021), section 5.2, test with obstacles (PUMA560)",
         "=" * 86,
         "via-points: Gasparetto & Zanotto (2007), as in section 5.1; limits: paper Table IV,",
-        "position +-180 deg (ours); link boxes: hybridplan.geometry.puma560_link_boxes()",
+        "position +-180 deg (ours); link boxes: hybridplan.robot.puma560_link_boxes()",
         f"swarm {args.swarm}, repository {args.repository}, iterations {args.iterations}, "
         f"seed {args.seed}; margin {1e3 * config.margin:g} mm; interval bounds "
         f"[{INTERVAL_BOUNDS[0]}, {INTERVAL_BOUNDS[1]}] s (ours)",
@@ -475,7 +475,6 @@ def main(argv: list[str] | None = None) -> int:
             limits=limits,
             robot=robot,
             config=config,
-            links=links,
             refine_callback=None if args.quiet else _progress(key),
         )
         ok &= result.success

@@ -27,7 +27,8 @@ import pytest
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.cli import folder_names, main
-from hybridplan.scenario import load_scenario
+from hybridplan.execution import many
+from hybridplan.io.scenario import load_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 RATE = 100.0  # Hz: a coarse grid keeps the CSV small
@@ -557,7 +558,7 @@ def test_an_infeasible_scene_exits_1_and_quiet_prints_only_the_reason(
 
 
 def test_a_scene_that_raises_is_an_error_and_the_others_go_on(batch, tmp_path, monkeypatch):
-    real_plan = hp.planner.plan
+    real_plan = many.plan
 
     def plan_or_fail(via, *args, **kwargs):
         if np.allclose(np.rad2deg(via[-1]), LAST_VIA["copy"]):
@@ -565,7 +566,7 @@ def test_a_scene_that_raises_is_an_error_and_the_others_go_on(batch, tmp_path, m
         return real_plan(via, *args, **kwargs)
 
     # --workers 1 plans in this process, where the patch applies.
-    monkeypatch.setattr(hp.planner, "plan", plan_or_fail)
+    monkeypatch.setattr(many, "plan", plan_or_fail)
     files = [batch["copy"], batch["paper"]]  # folders "paper" and "paper_2", in this order
     run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1"))
     assert run.code == 1

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from hybridplan import cmopso
 from hybridplan.config import SwarmConfig
-from hybridplan.pareto import dominance_matrix, hypervolume_2d
-from hybridplan.result import Evaluation
+from hybridplan.optimize import cmopso
+from hybridplan.optimize.pareto import dominance_matrix, hypervolume_2d
+from hybridplan.optimize.problem import Evaluation
 
 
 def constr(X: np.ndarray) -> Evaluation:

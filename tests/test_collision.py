@@ -16,13 +16,15 @@ from scipy.spatial.transform import Rotation
 
 import hybridplan as hp
 from hybridplan import collision as col
-from hybridplan import geometry as g
 from hybridplan import paper
+from hybridplan.collision import certificate, kinematics
+from hybridplan.collision import shapes as g
 from hybridplan.errors import InvalidInput
-from hybridplan.spline import build_batch
+from hybridplan.robot import LinkBox, puma560_link_boxes
+from hybridplan.trajectory.spline import build_batch
 
 ROBOT = hp.puma560()
-LINKS = g.puma560_link_boxes()
+LINKS = puma560_link_boxes()
 VIA = paper.via()
 LIMITS = paper.limits()
 ZERO_BOUNDARY = np.zeros((2, 3, ROBOT.dof))
@@ -116,11 +118,9 @@ def toy_robot(rng: np.random.Generator) -> hp.Robot:
     return hp.Robot(model, "toy")
 
 
-def toy_links(rng: np.random.Generator) -> tuple[g.LinkBox, ...]:
+def toy_links(rng: np.random.Generator) -> tuple[LinkBox, ...]:
     return tuple(
-        g.LinkBox(
-            f"box{j}", j, rng.uniform(0.02, 0.1, 3), pose(rot(rng), rng.uniform(-0.2, 0.2, 3))
-        )
+        LinkBox(f"box{j}", j, rng.uniform(0.02, 0.1, 3), pose(rot(rng), rng.uniform(-0.2, 0.2, 3)))
         for j in range(3)
     )
 
@@ -137,7 +137,7 @@ def dense_minimum(checker: col.CollisionChecker, h: np.ndarray, samples: int) ->
 def test_joint_poses_match_pinocchio_on_the_puma560():
     Q = random_configurations(ROBOT, np.random.default_rng(0), 50)
     expected = ROBOT.forward_kinematics_batch(Q)[:, : ROBOT.dof]
-    np.testing.assert_allclose(col.joint_poses(ROBOT, Q), expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kinematics.joint_poses(ROBOT, Q), expected, rtol=0, atol=1e-12)
 
 
 def test_joint_poses_match_pinocchio_on_other_joint_axes():
@@ -150,7 +150,7 @@ def test_joint_poses_match_pinocchio_on_other_joint_axes():
     ]
     Q = rng.uniform(-3.0, 3.0, (50, 3))  # also outside the stroke: kinematics ignore limits
     expected = robot.forward_kinematics_batch(Q)[:, : robot.dof]
-    np.testing.assert_allclose(col.joint_poses(robot, Q), expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kinematics.joint_poses(robot, Q), expected, rtol=0, atol=1e-12)
 
 
 def test_link_poses_are_the_boxes_on_their_joint_frames():
@@ -168,7 +168,7 @@ def test_unsupported_joint_is_rejected():
     axis = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
     model.addJoint(0, pin.JointModelRevoluteUnaligned(axis), pin.SE3.Identity(), "tilted")
     robot = hp.Robot(model, "tilted")
-    links = (g.LinkBox("b", 0, [0.1, 0.1, 0.1]),)
+    links = (LinkBox("b", 0, [0.1, 0.1, 0.1]),)
     with pytest.raises(InvalidInput, match="revolute and prismatic joints about x, y or z"):
         col.CollisionChecker(robot, [g.Sphere(0.1, [1.0, 0, 0])], links)
 
@@ -245,7 +245,7 @@ def test_no_obstacles_is_free_space():
 def test_lever_arms_bound_the_speed_of_every_box_corner(which):
     rng = np.random.default_rng(5)
     robot, links = (ROBOT, LINKS) if which == "puma560" else (toy_robot(rng), toy_links(rng))
-    R = col.lever_arms(robot, links)
+    R = kinematics.lever_arms(robot, links)
     assert R.shape == (robot.dof,) and np.all(np.isfinite(R)) and np.all(R > 0)
     eps = 1e-6
     low, high = robot.position_limits.T
@@ -320,8 +320,10 @@ def test_wildly_overshooting_spline_is_still_certified(near_path_checker):
     checker = near_path_checker
     H = np.array([[0.05, 5.0, 0.05, 5.0, 0.05], [0.05, 0.05, 5.0, 0.05, 0.05]])
     built = build_batch(H, VIA, ZERO_BOUNDARY, "free")
-    travel = checker._travel(built.coeffs).max(axis=1)
-    assert np.all(travel > col._FIRST_GRID * col._FIRST_GRID_MAX * checker.resolution)
+    travel = certificate.travel_bound(built.coeffs, checker.lever_arms).max(axis=1)
+    assert np.all(
+        travel > certificate._FIRST_GRID * certificate._FIRST_GRID_MAX * checker.resolution
+    )
     full = checker.clearance(built.coeffs, built.intervals)
     stop = checker.clearance(built.coeffs, built.intervals, stop_above=0.0)
     dense = np.array([dense_minimum(checker, h, 100001) for h in H])
@@ -535,7 +537,7 @@ def test_checker_rejects_bad_resolution(resolution):
 @pytest.mark.parametrize(
     "links",
     [
-        (*LINKS, g.LinkBox("beyond", 6, [0.05, 0.05, 0.05])),
+        (*LINKS, LinkBox("beyond", 6, [0.05, 0.05, 0.05])),
         (LINKS[0], g.Box([0.1, 0.1, 0.1])),
     ],
     ids=["joint-out-of-range", "not-a-linkbox"],
@@ -584,7 +586,7 @@ def test_unbounded_prismatic_stroke_is_rejected():
     jid = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "turn")
     model.addJoint(jid, pin.JointModelPX(), pin.SE3(np.eye(3), np.array([0.1, 0, 0])), "slide")
     robot = hp.Robot(model, "slider")
-    links = (g.LinkBox("carriage", 1, [0.05, 0.05, 0.05]),)
+    links = (LinkBox("carriage", 1, [0.05, 0.05, 0.05]),)
     # Not calling clearance(): it does not terminate.
     with pytest.raises(InvalidInput, match="slide"):
         col.CollisionChecker(robot, [g.Sphere(0.05, [0.5, 0.0, 0.0])], links)

@@ -20,7 +20,7 @@ import pytest
 import hybridplan as hp
 from hybridplan import paper, plotting
 from hybridplan.errors import InvalidInput
-from hybridplan.reproduce import (
+from hybridplan.paper.reproduce import (
     add_run_options,
     refinement_setting,
     refinement_summary,
@@ -192,14 +192,15 @@ def test_refinement_table_shows_both_fronts(refined):
 
 def test_refinement_summary_counts_solves_and_reasons(refined):
     records = list(refined.refinements)
-    members = sum(r.budget in ("time", "jerk") for r in records)
+    members = sum(r.kind is hp.SolveKind.MEMBER for r in records)
+    member, R, O = records[0], hp.RefineReason, hp.SolveOutcome
     kept = [
-        dataclasses.replace(records[0], accepted=False, message=m)
-        for m in (
-            "kept the member: the result is infeasible; failed after 10 rounds (cv = 1.06)",
-            "kept the member: the result is infeasible; failed after 10 rounds (cv = 2.5)",
-            "no fastest anchor: Ipopt failed (Restoration_Failed) in round 2",
-            "kept the member: it does not dominate ((S1, S2) = (9.5, 0.9) vs (9.4, 0.9)); Ipopt",
+        dataclasses.replace(member, accepted=False, reason=reason, outcome=outcome, status=status)
+        for reason, outcome, status in (
+            (R.INFEASIBLE_RESULT, O.ROUNDS_EXHAUSTED, "Solve_Succeeded"),
+            (R.INFEASIBLE_RESULT, O.ROUNDS_EXHAUSTED, "Solve_Succeeded"),
+            (R.INFEASIBLE_RESULT, O.SOLVER_FAILED, "Restoration_Failed"),
+            (R.NOT_DOMINATING, O.CONVERGED, "Solve_Succeeded"),
         )
     ]
     line = refinement_summary([*records, *kept], 1.5)
@@ -210,9 +211,9 @@ def test_refinement_summary_counts_solves_and_reasons(refined):
     assert "1.500 s" in line
     iterations = np.median([r.iterations for r in [*records, *kept]])
     assert f"median per solve {iterations:g} Ipopt iterations" in line
-    assert "2 x 'the result is infeasible; failed after N rounds'" in line
-    assert "1 x 'no fastest anchor: Ipopt failed (Restoration_Failed) in round N'" in line
-    assert "1 x 'it does not dominate; Ipopt'" in line
+    assert "2 x 'infeasible result (rounds exhausted: Solve_Succeeded)'" in line
+    assert "1 x 'infeasible result (solver failed: Restoration_Failed)'" in line
+    assert "1 x 'not dominating'" in line
     assert refinement_summary([], 0.0) == "no solve (0.000 s)"
 
 

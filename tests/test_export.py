@@ -12,7 +12,7 @@ import pytest
 
 import hybridplan as hp
 import hybridplan.paper
-from hybridplan.export import (
+from hybridplan.io.export import (
     joint_trajectory,
     result_dict,
     samples_table,
@@ -184,8 +184,18 @@ def test_result_dict_carries_the_refinements(refined):
     json.dumps(data, allow_nan=False)
     assert len(data["refinements"]) == len(refined.refinements)
     for record, ref in zip(data["refinements"], refined.refinements):
-        for key in ("accepted", "budget", "status", "iterations", "rounds", "message", "seconds"):
+        for key in (
+            "accepted",
+            "minimised",
+            "status",
+            "iterations",
+            "rounds",
+            "message",
+            "seconds",
+        ):
             assert record[key] == getattr(ref, key)
+        for key in ("kind", "reason", "outcome"):  # enumerations as their values
+            assert record[key] == getattr(ref, key).value
         np.testing.assert_array_equal(record["before"], ref.before)
         np.testing.assert_array_equal(record["after"], ref.after)
     np.testing.assert_array_equal(data["swarm_front"]["objectives"], refined.swarm_front.objectives)

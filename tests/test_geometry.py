@@ -11,20 +11,17 @@ import pinocchio as pin
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hybridplan.errors import InvalidInput
-from hybridplan.geometry import (
+from hybridplan.collision.shapes import (
     Box,
     Capsule,
     ConvexHull,
     Cylinder,
-    LinkBox,
     Sphere,
     Union,
     as_obstacles,
-    link_geometry_model,
-    puma560_link_boxes,
 )
-from hybridplan.robot import puma560
+from hybridplan.errors import InvalidInput
+from hybridplan.robot import LinkBox, link_geometry_model, puma560, puma560_link_boxes
 
 
 def coal_distance(a, b) -> float:

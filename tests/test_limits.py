@@ -21,9 +21,9 @@ from strategies import value as _value
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.config import BoundaryConditions, Limits
-from hybridplan.limits import Extrema, extrema, limit_check
-from hybridplan.problem import TrajectoryProblem
-from hybridplan.spline import ViaPointSpline, build_batch
+from hybridplan.optimize.problem import TrajectoryProblem
+from hybridplan.trajectory.limits import Extrema, extrema, limit_check
+from hybridplan.trajectory.spline import ViaPointSpline, build_batch
 
 BENCH_VIA = paper.via()
 BENCH_LIMITS = paper.limits()

@@ -18,8 +18,7 @@ import pytest
 import hybridplan as hp
 from hybridplan import paper, plotting
 from hybridplan.collision import CollisionChecker
-from hybridplan.errors import InvalidInput
-from hybridplan.geometry import (
+from hybridplan.collision.shapes import (
     Box,
     Capsule,
     ConvexHull,
@@ -27,8 +26,10 @@ from hybridplan.geometry import (
     Sphere,
     Union,
     as_obstacles,
-    puma560_link_boxes,
 )
+from hybridplan.errors import InvalidInput
+from hybridplan.plotting import workspace
+from hybridplan.robot import puma560_link_boxes
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -204,7 +205,7 @@ def test_plot_path_3d_arm_at_given_times():
 
 @pytest.mark.parametrize("part", as_obstacles(MIXED), ids=lambda p: type(p).__name__)
 def test_drawn_obstacles_lie_on_their_surface(part):
-    kind, data = plotting._obstacle_outline(part)
+    kind, data = workspace._obstacle_outline(part)
     pose = part.pose()
     points = (
         np.stack([a.ravel() for a in data], axis=1) if kind == "surface" else np.concatenate(data)

@@ -1,4 +1,4 @@
-"""Parallel evaluation (PlannerConfig.parallel) and plan_many.
+"""Parallel evaluation (PlannerConfig.workers, plan's executor) and plan_many.
 
 The reference for every parallel run is the same computation done serially in this process:
 a swarm run over a pool must give the serial front bit for bit (the random draws stay in the
@@ -23,9 +23,10 @@ import numpy as np
 import pytest
 
 import hybridplan as hp
-from hybridplan import geometry, paper
+from hybridplan import paper
 from hybridplan.errors import InvalidInput
-from hybridplan.spline import build_batch
+from hybridplan.robot import puma560_link_boxes
+from hybridplan.trajectory.spline import build_batch
 
 ROBOT = hp.puma560()
 LIMITS = paper.limits()
@@ -35,14 +36,22 @@ SMALL = hp.SwarmConfig(size=20, repository=20, iterations=6)
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 
-def config(seed: int = 0, swarm: hp.SwarmConfig = SMALL, parallel: object = None):
+def config(seed: int = 0, swarm: hp.SwarmConfig = SMALL, workers: int | None = None):
     return hp.PlannerConfig(
-        swarm=swarm, seed=seed, interval_bounds=paper.INTERVAL_BOUNDS, parallel=parallel
+        swarm=swarm, seed=seed, interval_bounds=paper.INTERVAL_BOUNDS, workers=workers
     )
 
 
-def plan_c(seed: int = 0, parallel: object = None, swarm: hp.SwarmConfig = SMALL):
-    return hp.plan(VIA_C, OBSTACLES_C, limits=LIMITS, config=config(seed, swarm, parallel))
+def where(on: object) -> tuple[int | None, object]:
+    """``(config.workers, executor)`` for ``on``: a number of processes goes in the
+    configuration, an executor or a Dask client is passed to plan()."""
+    return (on, None) if isinstance(on, int) else (None, on)
+
+
+def plan_c(seed: int = 0, on: object = None, swarm: hp.SwarmConfig = SMALL):
+    workers, executor = where(on)
+    cfg = config(seed, swarm, workers)
+    return hp.plan(VIA_C, OBSTACLES_C, limits=LIMITS, config=cfg, executor=executor)
 
 
 def assert_same_plan(a: hp.PlanResult, b: hp.PlanResult) -> None:
@@ -67,7 +76,7 @@ def make_problem() -> hp.TrajectoryProblem:
     checker = hp.CollisionChecker(
         ROBOT,
         OBSTACLES_C,
-        geometry.puma560_link_boxes(),
+        puma560_link_boxes(),
         defaults.collision_resolution,
         defaults.self_collision,
     )
@@ -167,37 +176,55 @@ def test_concatenate_keeps_rows_in_order_and_rejects_an_empty_list(problem, batc
     assert_same_evaluation(joined, ev.take([3, 4, 0, 1, 2]))
 
 
-# --------------------------------------------------------------------------- PlannerConfig.parallel
+# --------------------------------------------------------------------------- where a plan runs
 
 
 @pytest.mark.parametrize("value", [0, -1, True, False, 2.5, "2", object(), [2]])
-def test_invalid_parallel_is_rejected_with_what_was_expected(value):
+def test_invalid_workers_are_rejected_with_what_was_expected(value):
     with pytest.raises(InvalidInput) as info:
-        hp.PlannerConfig(parallel=value)
+        hp.PlannerConfig(workers=value)
     message = str(info.value)
-    assert "parallel" in message and "Executor" in message and "Client" in message
-    assert repr(value) in message
-    # plan_many's executor takes the same values.
-    with pytest.raises(InvalidInput, match="parallel"):
-        hp.plan_many([{"via": VIA, "limits": LIMITS}], executor=value)
+    assert "workers" in message and "processes >= 1" in message and repr(value) in message
 
 
-def test_valid_parallel_values_are_accepted():
-    with ThreadPoolExecutor(1) as pool:
-        for value in (None, 1, 3, np.int64(2), pool):
-            assert hp.PlannerConfig(parallel=value).parallel is value
+@pytest.mark.parametrize("value", [0, -1, True, 2.5, "2", object(), [2]])
+def test_invalid_executors_are_rejected_with_what_was_expected(value):
+    for run in (
+        lambda: hp.plan(VIA, limits=LIMITS, config=config(), executor=value),
+        lambda: hp.plan_many([{"via": VIA, "limits": LIMITS}], executor=value),
+    ):
+        with pytest.raises(InvalidInput) as info:
+            run()
+        message = str(info.value)
+        assert "executor" in message and "Executor" in message and "Client" in message
+        assert repr(value) in message
+
+
+def test_a_number_of_processes_goes_in_the_configuration():
+    with pytest.raises(InvalidInput, match=r"PlannerConfig\(workers=...\)"):
+        hp.plan(VIA, limits=LIMITS, config=config(), executor=2)
+
+
+def test_workers_and_an_executor_together_are_refused():
+    with ThreadPoolExecutor(1) as pool, pytest.raises(InvalidInput, match="drop one"):
+        hp.plan(VIA, limits=LIMITS, config=config(workers=2), executor=pool)
+
+
+def test_valid_workers_are_accepted():
+    for value in (None, 1, 3, np.int64(2)):
+        assert hp.PlannerConfig(workers=value).workers is value
 
 
 def test_process_pool_started_by_plan_gives_the_serial_front(serial_c):
     before = set(multiprocessing.active_children())
-    assert_same_plan(plan_c(seed=0, parallel=2), serial_c)
+    assert_same_plan(plan_c(seed=0, on=2), serial_c)
     # The pool plan() started is shut down: no worker process is left behind.
     assert set(multiprocessing.active_children()) <= before
 
 
 def test_callers_thread_pool_gives_the_serial_front_and_stays_usable(serial_c):
     with RecordingThreadPool(2) as pool:
-        result = plan_c(seed=0, parallel=pool)
+        result = plan_c(seed=0, on=pool)
         assert_same_plan(result, serial_c)
         # Every batch went to the pool, split in two contiguous halves.
         batches = SMALL.iterations + 1
@@ -208,7 +235,7 @@ def test_callers_thread_pool_gives_the_serial_front_and_stays_usable(serial_c):
 
 def test_parallel_front_differs_with_the_seed(serial_c):
     # The equality tests above are not vacuous: another seed gives another front.
-    other = plan_c(seed=1, parallel=2)
+    other = plan_c(seed=1, on=2)
     assert not np.array_equal(other.front.objectives, serial_c.front.objectives)
 
 
@@ -217,10 +244,11 @@ def test_parallel_front_differs_with_the_seed(serial_c):
 REFINE_ALL = hp.RefineConfig(members="all", fill_gaps=2)
 
 
-def plan_refined(parallel: object = None, callback=None) -> hp.PlanResult:
+def plan_refined(on: object = None, callback=None) -> hp.PlanResult:
     """The obstacle-free benchmark, every member refined (about 25 solves)."""
-    cfg = replace(config(0, parallel=parallel), refine=REFINE_ALL)
-    return hp.plan(VIA, limits=LIMITS, config=cfg, refine_callback=callback)
+    workers, executor = where(on)
+    cfg = replace(config(0, workers=workers), refine=REFINE_ALL)
+    return hp.plan(VIA, limits=LIMITS, config=cfg, executor=executor, refine_callback=callback)
 
 
 def assert_same_refinements(a: hp.PlanResult, b: hp.PlanResult) -> None:
@@ -244,7 +272,7 @@ def serial_refined() -> hp.PlanResult:
 
 def test_refinement_on_a_process_pool_gives_the_serial_refined_front(serial_refined):
     seen = []
-    result = plan_refined(parallel=2, callback=seen.append)
+    result = plan_refined(on=2, callback=seen.append)
     assert_same_plan(result, serial_refined)
     assert_same_refinements(result, serial_refined)
     # Progress arrives in this process, once per solve (the pool's in completion order).
@@ -253,7 +281,7 @@ def test_refinement_on_a_process_pool_gives_the_serial_refined_front(serial_refi
 
 def test_refinement_jobs_go_to_a_callers_pool(serial_refined):
     with RecordingThreadPool(2) as pool:
-        result = plan_refined(parallel=pool)
+        result = plan_refined(on=pool)
     assert_same_plan(result, serial_refined)
     assert_same_refinements(result, serial_refined)
     # One call per member solve and anchor (a job, not a batch: recorded as -1); the gap
@@ -265,16 +293,16 @@ def test_refinement_with_obstacles_on_a_pool_gives_the_serial_result():
     # Scene (a): its selected member is refined in about a second (distance constraints
     # through coal in the worker's rebuilt collision checker).
     via, obstacles = paper.obstacle_scene("a")
-    cfg = replace(config(0, parallel=2), refine="selected")
+    cfg = replace(config(0, workers=2), refine="selected")
     on_pool = hp.plan(via, obstacles, limits=LIMITS, config=cfg)
-    serial = hp.plan(via, obstacles, limits=LIMITS, config=replace(cfg, parallel=None))
+    serial = hp.plan(via, obstacles, limits=LIMITS, config=replace(cfg, workers=None))
     assert len(serial.refinements) == 1 and serial.refinements[0].accepted
     assert_same_plan(on_pool, serial)
     assert_same_refinements(on_pool, serial)
 
 
 def test_each_worker_thread_builds_its_refiner_once(monkeypatch, serial_refined):
-    from hybridplan import parallel
+    from hybridplan.execution import workers
 
     built = []
 
@@ -283,9 +311,9 @@ def test_each_worker_thread_builds_its_refiner_once(monkeypatch, serial_refined)
             built.append(threading.get_ident())
             super().__init__(*args, **kwargs)
 
-    monkeypatch.setattr(parallel, "Refiner", CountingRefiner)
+    monkeypatch.setattr(workers, "Refiner", CountingRefiner)
     with ThreadPoolExecutor(8) as pool:
-        result = plan_refined(parallel=pool)
+        result = plan_refined(on=pool)
     assert_same_refinements(result, serial_refined)
     # More threads than problems kept per process: each still keeps its own copies for the run.
     assert len(set(built)) > 4
@@ -293,14 +321,14 @@ def test_each_worker_thread_builds_its_refiner_once(monkeypatch, serial_refined)
 
 
 def test_workers_reject_a_refiner_of_another_problem_and_pass_errors_on(problem):
-    from hybridplan.parallel import workers
+    from hybridplan.execution.workers import workers
 
     with ThreadPoolExecutor(1) as pool, workers(problem, pool) as on_pool:
         with pytest.raises(InvalidInput, match="another problem"):
             on_pool.run_jobs(hp.Refiner(make_problem()), [])
         # A job that fails in its worker raises here, as it would serially.
         with pytest.raises(InvalidInput, match="refinement job"):
-            on_pool.run_jobs(hp.Refiner(problem), [("shrink", problem.upper)])
+            on_pool.run_jobs(hp.Refiner(problem), [("shrink", problem.upper)])  # type: ignore
 
 
 # --------------------------------------------------------------------------- plan_many
@@ -555,13 +583,13 @@ def dask_client():
 
 
 def test_dask_client_gives_the_serial_front(dask_client, serial_c):
-    assert_same_plan(plan_c(seed=0, parallel=dask_client), serial_c)
+    assert_same_plan(plan_c(seed=0, on=dask_client), serial_c)
     # distributed's executor interface to the same cluster works as well.
-    assert_same_plan(plan_c(seed=0, parallel=dask_client.get_executor()), serial_c)
+    assert_same_plan(plan_c(seed=0, on=dask_client.get_executor()), serial_c)
 
 
 def test_refinement_on_dask_gives_the_serial_refined_front(dask_client, serial_refined):
-    result = plan_refined(parallel=dask_client)
+    result = plan_refined(on=dask_client)
     assert_same_plan(result, serial_refined)
     assert_same_refinements(result, serial_refined)
 
@@ -574,18 +602,18 @@ def test_plan_many_on_dask_matches_serial(dask_client, direct):
     check_mapping_results(results, calls, direct)
 
 
-def test_a_result_keeps_a_process_count_but_not_a_running_executor(serial_c):
+def test_a_result_keeps_its_settings_and_pickles_without_the_executor(serial_c):
     with ThreadPoolExecutor(2) as pool:
-        on_pool = plan_c(seed=0, parallel=pool)
-    assert on_pool.config.parallel is None
+        on_pool = plan_c(seed=0, on=pool)
+    assert on_pool.config.workers is None  # the executor was an argument, not a setting
     assert_same_plan(pickle.loads(pickle.dumps(on_pool)), serial_c)
-    assert plan_c(seed=0, parallel=2).config.parallel == 2
+    assert plan_c(seed=0, on=2).config.workers == 2
 
 
 def test_a_task_asking_for_its_own_pool_runs_on_a_dask_worker(dask_client, serial_c):
     # Dask's worker processes are daemonic and cannot start a pool: on an executor the task's
     # swarm runs serially in its worker, with the same front.
-    task = dict(via=VIA_C, obstacles=OBSTACLES_C, limits=LIMITS, config=config(0, parallel=2))
+    task = dict(via=VIA_C, obstacles=OBSTACLES_C, limits=LIMITS, config=config(0, workers=2))
     (result,) = hp.plan_many([task], executor=dask_client)
     assert result.ok, result.traceback
     assert_same_plan(result.result, serial_c)

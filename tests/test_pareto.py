@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybridplan.errors import InvalidInput
-from hybridplan.pareto import (
+from hybridplan.optimize.pareto import (
     FuzzySelection,
     SpreadResult,
     dominance_matrix,

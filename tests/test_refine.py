@@ -20,14 +20,15 @@ from scipy.integrate import simpson
 
 import hybridplan as hp
 from hybridplan import paper
+from hybridplan.collision.gradients import DistanceCallback, pair_distance_gradient
+from hybridplan.collision.shapes import Cylinder
 from hybridplan.config import RefineConfig
-from hybridplan.distance import DistanceCallback, pair_distance_gradient
 from hybridplan.errors import InvalidInput
-from hybridplan.geometry import Cylinder, puma560_link_boxes
-from hybridplan.limits import critical_points
-from hybridplan.problem import TrajectoryProblem
-from hybridplan.refine import Refiner, reference_front, travel_start
-from hybridplan.spline import build_batch
+from hybridplan.optimize.problem import TrajectoryProblem
+from hybridplan.optimize.refine import Refiner, reference_front, travel_start
+from hybridplan.robot import puma560_link_boxes
+from hybridplan.trajectory.limits import critical_points
+from hybridplan.trajectory.spline import build_batch
 
 VIA = paper.via()
 LIMITS = paper.limits()
@@ -157,11 +158,14 @@ def hybrid() -> hp.PlanResult:
 
 @pytest.fixture(scope="module")
 def refined_members(swarm):
-    """``(original, Refinement)`` for four members spread over the swarm's front, both budgets."""
+    """``(original, budget, Refinement)`` for four members spread over the swarm's front, both
+    budgets."""
     refiner = Refiner(PROBLEM)
     X = swarm.front.intervals
     picks = np.unique(np.linspace(0, len(X) - 1, 4).round().astype(int))
-    return [(X[i], refiner.refine(X[i], budget)) for i in picks for budget in ("time", "jerk")]
+    return [
+        (X[i], budget, refiner.refine(X[i], budget)) for i in picks for budget in ("time", "jerk")
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -220,7 +224,7 @@ def scene_a(fastest):
 
 
 def test_refined_members_are_never_worse_and_feasible_under_a_dense_check(refined_members):
-    for original, record in refined_members:
+    for original, _, record in refined_members:
         np.testing.assert_allclose(record.before, simpson_objectives(PROBLEM, original), rtol=1e-6)
         assert record.violation_before == 0  # the swarm's front is feasible here
         if record.accepted:
@@ -241,8 +245,8 @@ def test_refinement_improves_the_objective_it_minimises(refined_members):
     for budget, minimised in (("time", 1), ("jerk", 0)):
         gains = [
             1.0 - r.after[minimised] / r.before[minimised]
-            for _, r in refined_members
-            if r.budget == budget and r.accepted
+            for _, form, r in refined_members
+            if form == budget and r.accepted
         ]
         assert gains and max(gains) > 1e-3, (budget, gains)
 
@@ -250,8 +254,8 @@ def test_refinement_improves_the_objective_it_minimises(refined_members):
 def test_time_budget_is_spent_in_full(refined_members):
     # Slowing every interval by c > 1 divides S2 by c**3 and keeps every limit met, so the
     # least S2 within S1 <= T uses all of T (unless an interval sits at its upper bound).
-    for _, record in refined_members:
-        if record.budget == "time" and record.accepted and np.all(record.intervals < BOUNDS[1]):
+    for _, budget, record in refined_members:
+        if budget == "time" and record.accepted and np.all(record.intervals < BOUNDS[1]):
             np.testing.assert_allclose(record.after[0], record.before[0], rtol=1e-6)
 
 
@@ -444,13 +448,32 @@ def test_refine_all_keeps_the_swarm_front_and_records_every_solve(hybrid, swarm)
     np.testing.assert_array_equal(hybrid.swarm_front.intervals, swarm.front.intervals)
     m = len(hybrid.swarm_front)
     records = hybrid.refinements
-    budgets = [r.budget for r in records]
-    assert budgets[:m] == ["time"] * m  # RefineConfig's default budget, one per member
-    assert budgets[m : m + 2] == ["none", "none"]  # the anchors: the front is feasible
-    assert set(budgets[m + 2 :]) <= {"gap"}
-    assert len(budgets[m + 2 :]) <= RefineConfig().fill_gaps
+    kinds = [r.kind for r in records]
+    assert kinds[:m] == [hp.SolveKind.MEMBER] * m
+    assert kinds[m : m + 2] == [hp.SolveKind.ANCHOR] * 2  # the front is feasible
+    assert set(kinds[m + 2 :]) <= {hp.SolveKind.GAP}
+    assert len(kinds[m + 2 :]) <= RefineConfig().fill_gaps
     for record, f in zip(records[:m], hybrid.swarm_front.objectives):
         np.testing.assert_array_equal(record.before, f)
+        # RefineConfig's default budget "time": min S2 within the member's duration.
+        assert record.minimised == "jerk" and record.bound == f[0]
+    # The anchors: the fastest and the smoothest trajectory, each objective alone.
+    assert [(r.minimised, r.bound) for r in records[m : m + 2]] == [
+        ("time", np.inf),
+        ("jerk", np.inf),
+    ]
+    for record in records[m + 2 :]:  # a gap filler: min S2 within the gap's middle duration
+        assert record.minimised == "jerk" and record.before[0] < record.bound
+    for record in records:
+        assert record.accepted == (
+            record.reason in (hp.RefineReason.IMPROVED, hp.RefineReason.ADDED)
+        )
+        added = record.kind is not hp.SolveKind.MEMBER
+        assert record.reason in (
+            (hp.RefineReason.ADDED, hp.RefineReason.INFEASIBLE_RESULT)
+            if added
+            else tuple(set(hp.RefineReason) - {hp.RefineReason.ADDED})
+        )
     assert hybrid.timings["refinement"] > 0 and hybrid.timings["swarm"] > 0
 
 
@@ -501,7 +524,10 @@ def test_refine_members_without_anchors_or_gaps_is_one_solve_per_member(swarm):
     result = hp.plan(VIA, limits=LIMITS, config=config, refine_callback=seen.append)
     assert seen == list(result.refinements)  # progress: every record, in order, as it ends
     assert len(result.refinements) == len(swarm.front)
-    assert all(r.budget == "jerk" for r in result.refinements)
+    # Budget "jerk": min S1 within each feasible member's jerk.
+    assert all(r.minimised == "time" for r in result.refinements)
+    for r, f, cv in zip(result.refinements, swarm.front.objectives, swarm.front.violation):
+        assert r.bound == (f[1] if cv == 0 else np.inf)
     for f in swarm.front.objectives:
         assert weakly_dominated_by(f, result.front.objectives), f
 

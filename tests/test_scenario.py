@@ -14,8 +14,8 @@ import pytest
 
 import hybridplan as hp
 from hybridplan import paper
-from hybridplan.geometry import puma560_link_boxes
-from hybridplan.scenario import ScenarioError, load_scenario, parse_scenario, rpy_matrix
+from hybridplan.io.scenario import ScenarioError, load_scenario, parse_scenario, rpy_matrix
+from hybridplan.robot import puma560_link_boxes
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 PAPER = SCENARIOS / "paper.toml"
@@ -75,7 +75,7 @@ def test_paper_file_is_the_paper_benchmark():
     assert s.config.interval_bounds == paper.INTERVAL_BOUNDS
     assert s.config.swarm == hp.SwarmConfig() and s.config.seed == 0
     assert s.obstacles == ()
-    assert [b.name for b in s.links] == [b.name for b in puma560_link_boxes()]
+    assert [b.name for b in s.robot.links] == [b.name for b in puma560_link_boxes()]
     assert not s.via.flags.writeable
 
 
@@ -96,9 +96,7 @@ def test_plan_from_scenario_equals_direct_plan(name):
     data["planner"]["refine"] = "none"
     s = parse_scenario(data, path)
     assert s.config.swarm == TINY
-    got = hp.plan(
-        s.via, s.obstacles, limits=s.limits, robot=s.robot, config=s.config, links=s.links
-    )
+    got = hp.plan(s.via, s.obstacles, limits=s.limits, robot=s.robot, config=s.config)
     via, obstacles = paper.obstacle_scene("c") if name == "scene_c" else (paper.via(), ())
     config = hp.PlannerConfig(swarm=TINY, seed=0, interval_bounds=paper.INTERVAL_BOUNDS)
     expected = hp.plan(via, obstacles, limits=paper.limits(), config=config)
@@ -255,12 +253,10 @@ def test_urdf_robot_relative_to_the_scenario_file(tmp_path, monkeypatch):
     np.testing.assert_allclose(s.via, np.deg2rad([[0, 0], [45, -30], [90, 10]]), atol=1e-15)
     np.testing.assert_allclose(s.limits.position, [[-2.0, 2.0], [-2.5, 2.5]])
     np.testing.assert_allclose(s.limits.jerk, np.deg2rad([360, 360]))
-    assert [b.joint for b in s.links] == [0, 1]
-    np.testing.assert_allclose(s.links[1].placement[:3, :3], pin.rpy.rpyToMatrix(0, 0, 0.1))
+    assert [b.joint for b in s.robot.links] == [0, 1]
+    np.testing.assert_allclose(s.robot.links[1].placement[:3, :3], pin.rpy.rpyToMatrix(0, 0, 0.1))
     np.testing.assert_allclose(s.obstacles[0].rotation[:, 2], [0, -1, 0], atol=1e-15)
-    result = hp.plan(
-        s.via, s.obstacles, limits=s.limits, robot=s.robot, config=s.config, links=s.links
-    )
+    result = hp.plan(s.via, s.obstacles, limits=s.limits, robot=s.robot, config=s.config)
     assert result.front.intervals.shape[1] == 4  # n + 1 intervals with free virtual points
 
 
@@ -458,6 +454,6 @@ def test_the_documented_example_file_parses():
     page = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     example = re.findall(r"```toml\n(.*?)```", page, re.DOTALL)[0]
     s = parse_scenario(tomllib.loads(example), Path("cell.toml"))
-    assert s.name == "cell" and len(s.obstacles) == 3 and len(s.links) == 1
+    assert s.name == "cell" and len(s.obstacles) == 3 and len(s.robot.links) == 1
     np.testing.assert_allclose(s.obstacles[1].rotation, rpy_matrix((0, 0, 0.5)))
     assert s.config.refine == "selected" and s.config.margin == 0.01

@@ -23,7 +23,7 @@ from strategies import value as _value
 from hybridplan import paper
 from hybridplan.config import BoundaryConditions
 from hybridplan.errors import InvalidInput
-from hybridplan.spline import ViaPointSpline, build_batch
+from hybridplan.trajectory.spline import ViaPointSpline, build_batch
 
 BENCH_VIA = paper.via()
 BENCH_H_MID = np.array([2.5, 3.0, 2.0])  # midpoint mode: n - 1 = 3 intervals

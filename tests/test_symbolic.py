@@ -15,8 +15,8 @@ from strategies import value as _value
 
 from hybridplan import paper
 from hybridplan.config import BoundaryConditions
-from hybridplan.spline import build_batch, n_intervals
-from hybridplan.symbolic import evaluate_symbolic, spline_function
+from hybridplan.trajectory.spline import build_batch, n_intervals
+from hybridplan.trajectory.symbolic import evaluate_symbolic, spline_function
 
 BENCH_VIA = paper.via()
 

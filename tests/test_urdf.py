@@ -10,8 +10,8 @@ import pytest
 import hybridplan as hp
 from hybridplan.collision import CollisionChecker
 from hybridplan.errors import InvalidInput
-from hybridplan.scenario import load_scenario
-from hybridplan.urdf import enclosing_box, ur5, urdf_link_boxes
+from hybridplan.io.scenario import load_scenario
+from hybridplan.robot.urdf import enclosing_box, ur5, urdf_link_boxes
 
 SCENARIO = "examples/scenarios/ur5_obstacles.toml"
 
@@ -80,9 +80,10 @@ def test_primitive_collision_elements_are_enclosed(tmp_path):
 
 
 def test_ur5_link_boxes_enclose_every_collision_mesh_vertex():
-    robot, boxes = ur5()
+    robot = ur5()
+    boxes = robot.links
     assert robot.dof == 6 and robot.name == "ur5"
-    from hybridplan.urdf import _UR5, _example_robot_data
+    from hybridplan.robot.urdf import _UR5, _example_robot_data
 
     share = _example_robot_data()
     geometry = pin.buildGeomFromUrdf(
@@ -104,7 +105,7 @@ def test_ur5_link_boxes_enclose_every_collision_mesh_vertex():
 def test_ur5_scenario_plans_end_to_end_with_certified_clearance():
     scenario = load_scenario(SCENARIO)
     assert scenario.robot.name == "ur5" and scenario.obstacles
-    checker = CollisionChecker(scenario.robot, scenario.obstacles, scenario.links)
+    checker = CollisionChecker(scenario.robot, scenario.obstacles)
     assert np.all(checker.distances(scenario.via).distance > 0)  # the scene is plannable
     config = hp.PlannerConfig(
         swarm=hp.SwarmConfig(size=20, iterations=8, repository=20),
@@ -120,7 +121,6 @@ def test_ur5_scenario_plans_end_to_end_with_certified_clearance():
         limits=scenario.limits,
         robot=scenario.robot,
         config=config,
-        links=scenario.links,
     )
     assert result.success
     ok = np.flatnonzero(result.front.violation == 0)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import enum
 import importlib
 import importlib.metadata
 import json
@@ -27,10 +28,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput
+from ..collision.shapes import Union
+from ..inputs import PlanInputs
 from ..result import PlanResult
 from ..trajectory.spline import ViaPointSpline
 
 __all__ = [
+    "inputs_dict",
     "joint_trajectory",
     "result_dict",
     "samples_table",
@@ -209,6 +213,8 @@ def _jsonable(value: Any, lenient: bool = False) -> Any:
         return int(value)
     if isinstance(value, np.bool_):
         return bool(value)
+    if isinstance(value, enum.Enum):
+        return _jsonable(value.value, lenient)
     if isinstance(value, (float, np.floating)):
         x = float(value)
         return x if math.isfinite(x) else None
@@ -253,32 +259,77 @@ def versions() -> dict[str, str | None]:
     return {key: _version(dists, module) for key, dists, module in _PACKAGES}
 
 
+def _obstacle_dict(obstacle: object) -> dict:
+    """One obstacle as ``{"shape": "sphere", ...its fields}`` (a union lists its ``parts``)."""
+    fields = {f.name: getattr(obstacle, f.name) for f in dataclasses.fields(obstacle)}
+    if isinstance(obstacle, Union):
+        fields["parts"] = [_obstacle_dict(part) for part in obstacle.parts]
+    return {"shape": type(obstacle).__name__.lower(), **_jsonable(fields)}
+
+
+def inputs_dict(inputs: PlanInputs) -> dict:
+    """What a plan was made from (:class:`PlanInputs`) as JSON-ready built-in types, SI units.
+
+    Keys: ``units``, ``robot`` (its name), ``joint_names``, ``via`` (n, dof), ``limits``
+    (``velocity``, ``acceleration``, ``jerk`` (dof,), ``position`` (dof, 2) as used, and
+    ``position_from_robot``), ``boundary`` (``start``/``end`` velocity, acceleration and jerk
+    per joint), ``obstacles`` (``shape`` and the shape's fields, metres, world frame) and
+    ``links`` (the robot's link boxes: ``name``, ``joint``, ``half_extents``, ``placement``).
+    """
+    limits = inputs.limits
+    ends = inputs.boundary.as_array(inputs.robot.dof)
+    orders = ("velocity", "acceleration", "jerk")
+    return {
+        "units": {"angle": "rad", "length": "m", "time": "s"},
+        "robot": inputs.robot_name,
+        "joint_names": list(inputs.joint_names),
+        "via": _jsonable(inputs.via),
+        "limits": {
+            "velocity": _jsonable(limits.velocity),
+            "acceleration": _jsonable(limits.acceleration),
+            "jerk": _jsonable(limits.jerk),
+            "position": _jsonable(limits.position),
+            "position_from_robot": bool(inputs.position_from_robot),
+        },
+        "boundary": {
+            f"{side}_{order}": _jsonable(ends[s, k])
+            for s, side in enumerate(("start", "end"))
+            for k, order in enumerate(orders)
+        },
+        "obstacles": [_obstacle_dict(o) for o in inputs.obstacles],
+        "links": [_jsonable(box) for box in inputs.links],
+    }
+
+
 def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) -> dict:
     """A :class:`PlanResult` as JSON-ready built-in types (strict JSON: no NaN or Infinity).
 
     Units are SI: objectives ``[S1, S2]`` in s and rad/s^3, intervals in s, clearance in m.
     Non-finite numbers become ``None``: ``clearance`` without obstacles (``inf``), the membership
-    of infeasible members (``nan``).
+    of infeasible members (``nan``). Enumerations become their values.
 
-    Keys: ``front`` (``intervals`` (m, n_h), ``objectives`` (m, 2), ``violation``, ``membership``,
-    ``clearance``), ``selected``, ``success``, ``message``, ``seed``, ``evaluations``,
-    ``clearance`` (the selected member's), ``trajectory`` (the selected one: ``joint_names``,
-    ``via`` (n, dof) rad, ``mode``, ``intervals`` (the decision vector), ``times`` with the virtual
-    points, ``via_times``, ``duration``, ``jerk_rms`` per joint), ``metrics`` (every field of
+    Keys: ``status`` (``"ok"``, ``"infeasible"`` or ``"colliding"``), ``success``, ``message``,
+    ``front`` (``intervals`` (m, n_h), ``objectives`` (m, 2), ``violation``, ``membership``,
+    ``clearance``), ``selected``, ``seed``, ``evaluations``, ``clearance`` (the selected
+    member's), ``trajectory`` (the selected one: ``joint_names``, ``via`` (n, dof) rad,
+    ``mode``, ``intervals`` (the decision vector), ``times`` with the virtual points,
+    ``via_times``, ``duration``, ``jerk_rms`` per joint), ``metrics`` (every field of
     :class:`Metrics`), ``history``, ``timings`` (s), ``refinements`` (every field of each
-    :class:`hybridplan.refine.Refinement`), ``swarm_front`` (its objectives, or ``None`` without
-    refinement), ``swarm_metrics``, ``config`` (the :class:`PlannerConfig`, or ``None``) and
-    ``versions``.
+    :class:`hybridplan.optimize.refine.Refinement`), ``swarm_front`` (its objectives, or
+    ``None`` without refinement), ``swarm_metrics``, ``inputs`` (:func:`inputs_dict`),
+    ``config`` (the :class:`PlannerConfig`) and ``versions``. ``joint_names`` defaults to the
+    robot's.
     """
     trajectory = result.trajectory
-    names = _names(joint_names, trajectory.dof)
-    config = None if result.config is None else _jsonable(result.config, lenient=True)
+    given = result.inputs.joint_names if joint_names is None else joint_names
+    names = _names(given, trajectory.dof)
     swarm_front = result.swarm_front
     return {
-        "front": _front_dict(result.front),
-        "selected": int(result.selected),
+        "status": result.status.value,
         "success": bool(result.success),
         "message": str(result.message),
+        "front": _front_dict(result.front),
+        "selected": int(result.selected),
         "seed": _jsonable(result.seed),
         "evaluations": int(result.evaluations),
         "clearance": _jsonable(result.clearance),
@@ -300,7 +351,8 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
             None if swarm_front is None else {"objectives": _jsonable(swarm_front.objectives)}
         ),
         "swarm_metrics": _jsonable(result.swarm_metrics),
-        "config": config,
+        "inputs": inputs_dict(result.inputs),
+        "config": _jsonable(result.config, lenient=True),
         "versions": versions(),
     }
 
