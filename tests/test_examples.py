@@ -193,14 +193,14 @@ def test_refinement_table_shows_both_fronts(refined):
 def test_refinement_summary_counts_solves_and_reasons(refined):
     records = list(refined.refinements)
     members = sum(r.kind is hp.SolveKind.MEMBER for r in records)
-    member, R, O = records[0], hp.RefineReason, hp.SolveOutcome
+    member, why, end = records[0], hp.RefineReason, hp.SolveOutcome
     kept = [
         dataclasses.replace(member, accepted=False, reason=reason, outcome=outcome, status=status)
         for reason, outcome, status in (
-            (R.INFEASIBLE_RESULT, O.ROUNDS_EXHAUSTED, "Solve_Succeeded"),
-            (R.INFEASIBLE_RESULT, O.ROUNDS_EXHAUSTED, "Solve_Succeeded"),
-            (R.INFEASIBLE_RESULT, O.SOLVER_FAILED, "Restoration_Failed"),
-            (R.NOT_DOMINATING, O.CONVERGED, "Solve_Succeeded"),
+            (why.INFEASIBLE_RESULT, end.ROUNDS_EXHAUSTED, "Solve_Succeeded"),
+            (why.INFEASIBLE_RESULT, end.ROUNDS_EXHAUSTED, "Solve_Succeeded"),
+            (why.INFEASIBLE_RESULT, end.SOLVER_FAILED, "Restoration_Failed"),
+            (why.NOT_DOMINATING, end.CONVERGED, "Solve_Succeeded"),
         )
     ]
     line = refinement_summary([*records, *kept], 1.5)

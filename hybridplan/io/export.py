@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
 from ..collision.shapes import Union
+from ..errors import InvalidInput
 from ..inputs import PlanInputs
 from ..result import PlanResult
 from ..trajectory.spline import ViaPointSpline
