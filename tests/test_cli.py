@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import hybridplan as hp
 from hybridplan import paper
@@ -212,7 +213,8 @@ def test_csv_is_sampled_at_the_rate_in_degrees(planned):
 
 
 def test_csv_of_a_radian_file_is_in_radians(scenes, tmp_path):
-    run = run_main("plan", str(scenes["rad"]), "--out", str(tmp_path), "--rate", "20", "--quiet")
+    args = ["plan", str(scenes["rad"]), "--out", str(tmp_path), "--rate", "20", "--quiet"]
+    run = run_main(*args, "--no-figures")
     assert run.code == 0, run.stderr
     header, rows = read_csv(tmp_path / "trajectory.csv")
     assert header[1] == "q_joint1 [rad]"
@@ -222,17 +224,26 @@ def test_csv_of_a_radian_file_is_in_radians(scenes, tmp_path):
 
 
 def test_quiet_prints_nothing(scenes, tmp_path):
-    run = run_main("plan", str(scenes["none"]), "--out", str(tmp_path), "--rate", "20", "--quiet")
+    args = ["plan", str(scenes["none"]), "--out", str(tmp_path), "--rate", "20", "--quiet"]
+    run = run_main(*args, "--no-figures")
     assert run.code == 0, run.stderr
     assert run.stdout == ""
     assert (tmp_path / "result.json").is_file()
+
+
+def test_no_figures_writes_the_data_files_only(scenes, tmp_path):
+    args = ["plan", str(scenes["sphere"]), "--out", str(tmp_path), "--rate", "20"]
+    run = run_main(*args, "--no-figures")
+    assert run.code == 0, run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json", "trajectory.csv"]
+    assert "png" not in run.stdout  # the summary lists what was written
 
 
 def test_seed_overrides_the_file_deterministically(scenes, tmp_path):
     def objectives(seed: int, where: str) -> np.ndarray:
         out = tmp_path / where
         args = ["plan", str(scenes["none"]), "--out", str(out), "--rate", "10", "--quiet"]
-        run = run_main(*args, "--seed", str(seed))
+        run = run_main(*args, "--seed", str(seed), "--no-figures")
         assert run.code == 0, run.stderr
         data = run.result()
         assert data["seed"] == seed
@@ -250,7 +261,7 @@ def test_seed_overrides_the_file_deterministically(scenes, tmp_path):
 
 def test_no_refine_skips_the_refinement(scenes, tmp_path):
     args = ["plan", str(scenes["deg"]), "--out", str(tmp_path), "--rate", "10", "--quiet"]
-    run = run_main(*args, "--no-refine")
+    run = run_main(*args, "--no-refine", "--no-figures")
     assert run.code == 0, run.stderr
     data = run.result()
     assert data["refinements"] == []
@@ -314,7 +325,8 @@ def test_bad_rate_exits_2(scenes, tmp_path, rate, capsys):
 
 
 def test_no_feasible_trajectory_exits_1(scenes, tmp_path):
-    run = run_main("plan", str(scenes["infeasible"]), "--out", str(tmp_path), "--rate", "10")
+    args = ["plan", str(scenes["infeasible"]), "--out", str(tmp_path), "--rate", "10"]
+    run = run_main(*args, "--no-figures")
     assert run.code == 1
     reason = one_line_reason(run)
     assert reason.startswith("hybridplan: too_fast: no feasible trajectory")
@@ -345,7 +357,9 @@ def test_demo_plans_the_paper_benchmark(tmp_path):
 def test_python_dash_m(scenes, tmp_path):
     cmd = [sys.executable, "-m", "hybridplan.cli", "plan", str(scenes["none"])]
     done = subprocess.run(
-        [*cmd, "--out", str(tmp_path), "--rate", "10"], capture_output=True, text=True
+        [*cmd, "--out", str(tmp_path), "--rate", "10", "--no-figures"],
+        capture_output=True,
+        text=True,
     )
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""  # no progress bars when stderr is not a terminal
@@ -369,7 +383,6 @@ def test_console_script(scenes, tmp_path):
 
 # --- plan-many -----------------------------------------------------------------------------
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 LAST_VIA = {"paper": [55, 35, 30, 10, 70, 25], "copy": [120, 60, 60, 100, 40, 90]}
 SUMMARY = ["scene", "status", "T [s]", "S2 [rad/s^3]", "front", "clearance [m]", "seconds"]
 SUMMARY += ["folder", "reason"]
@@ -377,7 +390,7 @@ SUMMARY += ["folder", "reason"]
 
 def small_example(name: str) -> str:
     """examples/scenarios/<name>.toml with a swarm of 10 for 3 iterations and no refinement."""
-    text = (EXAMPLES / f"{name}.toml").read_text()
+    text = (SCENARIOS / f"{name}.toml").read_text()
     for key, value in {"size": 10, "iterations": 3, "repository": 10}.items():
         text, count = re.subn(rf"^{key} = \d+", f"{key} = {value}", text, flags=re.M)
         assert count == 1, key
@@ -479,7 +492,7 @@ def test_plan_many_summary_matches_each_result(pooled, batch):
 
 def test_plan_many_writes_what_plan_writes(pooled, batch, tmp_path):
     args = ["plan", str(batch["scene_c"]), "--out", str(tmp_path), "--rate", str(RATE)]
-    single = run_main(*args, "--seed", "2", "--quiet")
+    single = run_main(*args, "--seed", "2", "--quiet", "--no-figures")
     assert single.code == 0, single.stderr
     many = pooled.out / "scene_c"
     assert (many / "trajectory.csv").read_bytes() == (tmp_path / "trajectory.csv").read_bytes()
@@ -494,7 +507,9 @@ def test_scheduler_gives_the_same_outputs_as_the_local_pool(pooled, batch, tmp_p
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        args = plan_many_args(batch.values(), tmp_path / "out", "--seed", "2", "--quiet")
+        args = plan_many_args(
+            batch.values(), tmp_path / "out", "--seed", "2", "--quiet", "--no-figures"
+        )
         run = run_main(*args, "--scheduler", cluster.scheduler_address)
     assert run.code == 0, run.stderr
     assert run.stdout == ""
@@ -520,12 +535,12 @@ def test_an_invalid_file_among_valid_ones_exits_2(batch, infeasible_file, tmp_pa
     broken = tmp_path / "broken.toml"
     broken.write_text(batch["paper"].read_text().replace("velocity =", "velocty ="))
     files = [batch["paper"], missing, infeasible_file, broken]
-    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1"))
+    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1", "--no-figures"))
     assert run.code == 2  # an invalid file wins over an infeasible scene (1)
     rows = read_summary(run.out)
     assert [row["status"] for row in rows] == ["ok", "invalid", "infeasible", "invalid"]
     assert [row["folder"] for row in rows] == ["paper", "", "infeasible", ""]
-    for name in OUTPUTS:  # the other scenes are still planned and written
+    for name in ("result.json", "trajectory.csv"):  # the others are planned and written
         assert (run.out / "paper" / name).is_file()
         assert (run.out / "infeasible" / name).is_file()
     assert not (run.out / "missing").exists() and not (run.out / "broken").exists()
@@ -549,7 +564,8 @@ def test_an_infeasible_scene_exits_1_and_quiet_prints_only_the_reason(
     batch, infeasible_file, tmp_path
 ):
     files = [infeasible_file, batch["paper"]]
-    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1", "--quiet"))
+    extra = ("--workers", "1", "--quiet", "--no-figures")
+    run = run_main(*plan_many_args(files, tmp_path / "out", *extra))
     assert run.code == 1
     assert run.stdout == ""
     reason = one_line_reason(run)
@@ -568,7 +584,7 @@ def test_a_scene_that_raises_is_an_error_and_the_others_go_on(batch, tmp_path, m
     # --workers 1 plans in this process, where the patch applies.
     monkeypatch.setattr(many, "plan", plan_or_fail)
     files = [batch["copy"], batch["paper"]]  # folders "paper" and "paper_2", in this order
-    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1"))
+    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1", "--no-figures"))
     assert run.code == 1
     rows = read_summary(run.out)
     assert [row["status"] for row in rows] == ["error", "ok"]
@@ -586,7 +602,7 @@ class _Terminal(io.StringIO):
 def test_progress_bar_counts_the_scenes_on_a_terminal(batch, tmp_path):
     stderr = _Terminal()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(stderr):
-        code = main(plan_many_args([batch["paper"]], tmp_path / "out"))
+        code = main(plan_many_args([batch["paper"]], tmp_path / "out", "--no-figures"))
     assert code == 0
     assert "scenes" in stderr.getvalue() and "1/1" in stderr.getvalue()
 

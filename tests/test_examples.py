@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 import hybridplan as hp
 from hybridplan import paper, plotting
@@ -27,7 +26,6 @@ from hybridplan.paper.reproduce import (
     refinement_table,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 FIGURES = (
     "front.png",
@@ -45,25 +43,14 @@ VIA = paper.via()
 LIMITS = paper.limits()
 
 
-def _load_script(name: str):
-    # examples/ is not a package: load the script from its path.
-    path = ROOT / "examples" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"example_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+@pytest.fixture(scope="module")
+def result(paper_swarm) -> hp.PlanResult:
+    return paper_swarm
 
 
 @pytest.fixture(scope="module")
-def result() -> hp.PlanResult:
-    config = hp.PlannerConfig(seed=1, swarm=hp.SwarmConfig(size=20, iterations=5, repository=20))
-    return hp.plan(VIA, limits=LIMITS, config=config)
-
-
-@pytest.fixture(scope="module")
-def refined() -> hp.PlanResult:
-    swarm = hp.SwarmConfig(size=10, iterations=3, repository=10)
-    return hp.plan(VIA, limits=LIMITS, config=hp.PlannerConfig(seed=1, swarm=swarm, refine="all"))
+def refined(paper_hybrid) -> hp.PlanResult:
+    return paper_hybrid
 
 
 def _lines(fig, gid: str, axis: int = 0):
@@ -83,7 +70,7 @@ def _minimum_times(text: str) -> tuple[float, float]:
 
 def test_paper_obstacle_free_runs(tmp_path, capsys):
     """Default settings but the swarm's sizes: every member is refined (--refine all)."""
-    script = _load_script("paper_obstacle_free")
+    script = load_script("paper_obstacle_free")
     out_dir = tmp_path / "figures"
     code = script.main(
         ["--out", str(out_dir), "--swarm", "20", "--iterations", "5", "--repository", "20"]
@@ -124,7 +111,7 @@ def test_paper_obstacle_free_runs(tmp_path, capsys):
 
 
 def test_paper_obstacle_free_refines_selected_member(tmp_path, capsys):
-    script = _load_script("paper_obstacle_free")
+    script = load_script("paper_obstacle_free")
     argv = ["--out", str(tmp_path), "--swarm", "10", "--iterations", "2", "--repository", "10"]
     assert script.main([*argv, "--refine", "selected"]) == 0
     text = capsys.readouterr().out
@@ -136,7 +123,7 @@ def test_paper_obstacle_free_refines_selected_member(tmp_path, capsys):
 
 
 def test_paper_obstacle_free_quiet_plain_cmopso(tmp_path, capsys):
-    script = _load_script("paper_obstacle_free")
+    script = load_script("paper_obstacle_free")
     argv = ["--out", str(tmp_path), "--swarm", "10", "--iterations", "2", "--repository", "10"]
     script.main([*argv, "--quiet", "--no-time-scaling", "--refine", "none"])
     assert capsys.readouterr().out == ""

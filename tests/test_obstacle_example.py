@@ -7,13 +7,11 @@ kinematics and the collision checker), never of pixels or of numbers copied from
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 import hybridplan as hp
 from hybridplan import paper, plotting
@@ -31,7 +29,6 @@ from hybridplan.errors import InvalidInput
 from hybridplan.plotting import workspace
 from hybridplan.robot import puma560_link_boxes
 
-ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 LIMITS = paper.limits()
 ROBOT = hp.puma560()
@@ -39,20 +36,9 @@ LINKS = puma560_link_boxes()
 FAST = hp.PlannerConfig(seed=1, swarm=hp.SwarmConfig(size=20, iterations=5, repository=20))
 
 
-def _load_script(name: str):
-    # examples/ is not a package: load the script from its path.
-    path = ROOT / "examples" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"example_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    # Registered first, as importlib's own recipe does: dataclasses look their module up there.
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def script():
-    return _load_script("paper_obstacles")
+    return load_script("paper_obstacles")
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import random_configurations
 
 from hybridplan.errors import InvalidInput
 from hybridplan.robot import Robot, puma560
@@ -45,11 +46,6 @@ def reference_frames(q: np.ndarray) -> np.ndarray:
     return np.stack(frames)
 
 
-def random_configurations(rng: np.random.Generator, m: int) -> np.ndarray:
-    lim = np.radians(np.array(LIMITS_DEG, dtype=float))
-    return rng.uniform(lim[:, 0], lim[:, 1], size=(m, 6))
-
-
 @pytest.fixture(scope="module")
 def robot() -> Robot:
     return puma560()
@@ -70,12 +66,12 @@ def test_puma_basic_properties(robot):
 
 def test_fk_matches_independent_dh_product(robot):
     rng = np.random.default_rng(20240611)
-    for q in random_configurations(rng, 200):
+    for q in random_configurations(robot, rng, 200):
         np.testing.assert_allclose(robot.forward_kinematics(q), reference_frames(q), atol=1e-12)
 
 
 def test_fk_batch_matches_dh_product(robot):
-    Q = random_configurations(np.random.default_rng(7), 50)
+    Q = random_configurations(robot, np.random.default_rng(7), 50)
     out = robot.forward_kinematics_batch(Q)
     assert out.shape == (50, 7, 4, 4)
     expected = np.stack([reference_frames(q) for q in Q])
@@ -99,7 +95,7 @@ def test_zero_configuration_tool_position(robot):
 
 
 def test_fk_frames_are_rigid_transforms(robot):
-    Q = random_configurations(np.random.default_rng(3), 20)
+    Q = random_configurations(robot, np.random.default_rng(3), 20)
     T = robot.forward_kinematics_batch(Q)
     R = T[..., :3, :3]
     np.testing.assert_allclose(

@@ -25,8 +25,8 @@ NAMES = hp.puma560().joint_names
 
 
 @pytest.fixture(scope="module")
-def result():
-    return hp.plan(hybridplan.paper.via(), limits=hybridplan.paper.limits(), config=TINY)
+def result(paper_swarm):
+    return paper_swarm
 
 
 @pytest.fixture(scope="module")

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 import hybridplan as hp
 from hybridplan import paper
@@ -33,7 +34,6 @@ LIMITS = paper.limits()
 VIA = paper.via()
 VIA_C, OBSTACLES_C = paper.obstacle_scene("c")
 SMALL = hp.SwarmConfig(size=20, repository=20, iterations=6)
-SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 
 def config(seed: int = 0, swarm: hp.SwarmConfig = SMALL, workers: int | None = None):
@@ -540,7 +540,7 @@ def local_cluster():
 
 def test_plan_many_survives_a_killed_dask_worker():
     fast = {"name": "fast", "via": VIA, "limits": LIMITS, "config": config(0)}
-    slow_swarm = hp.SwarmConfig(size=40, repository=40, iterations=25)
+    slow_swarm = hp.SwarmConfig(size=30, repository=30, iterations=12)
     slow = [
         {"name": f"slow-{s}", "via": VIA_C, "obstacles": OBSTACLES_C, "limits": LIMITS,
          "config": config(s, slow_swarm)}

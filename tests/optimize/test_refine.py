@@ -19,6 +19,7 @@ from scipy import optimize
 from scipy.integrate import simpson
 
 import hybridplan as hp
+from conftest import PAPER_SEED, PAPER_SWARM
 from hybridplan import paper
 from hybridplan.collision.gradients import DistanceCallback, pair_distance_gradient
 from hybridplan.collision.shapes import Cylinder
@@ -34,8 +35,7 @@ VIA = paper.via()
 LIMITS = paper.limits()
 BOUNDS = paper.INTERVAL_BOUNDS
 PROBLEM = TrajectoryProblem(VIA, LIMITS, BOUNDS)
-SMALL = hp.SwarmConfig(size=20, iterations=10, repository=20)
-SEED = 1
+SMALL, SEED = PAPER_SWARM, PAPER_SEED  # the shared plans' settings (conftest)
 # |q| <= 180 deg, then velocity, acceleration and jerk: (4, dof), all symmetric.
 BANDS = np.stack([LIMITS.position[:, 1], LIMITS.velocity, LIMITS.acceleration, LIMITS.jerk])
 SAMPLES_PER_SPAN = 4000  # 20,000 samples over the benchmark's five spans
@@ -145,15 +145,13 @@ def weakly_dominated_by(f: np.ndarray, F: np.ndarray, rtol: float = 0.0) -> bool
 
 
 @pytest.fixture(scope="module")
-def swarm() -> hp.PlanResult:
-    config = hp.PlannerConfig(swarm=SMALL, interval_bounds=BOUNDS, seed=SEED)
-    return hp.plan(VIA, limits=LIMITS, config=config)
+def swarm(paper_swarm) -> hp.PlanResult:
+    return paper_swarm
 
 
 @pytest.fixture(scope="module")
-def hybrid() -> hp.PlanResult:
-    config = hp.PlannerConfig(swarm=SMALL, interval_bounds=BOUNDS, seed=SEED, refine="all")
-    return hp.plan(VIA, limits=LIMITS, config=config)
+def hybrid(paper_hybrid) -> hp.PlanResult:
+    return paper_hybrid
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,13 @@ obstacle put where the arm will be between the samples of a fixed-rate check).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import random_configurations
 from scipy.spatial.transform import Rotation
 
 import hybridplan as hp
@@ -96,11 +99,6 @@ def brute_force(robot: hp.Robot, links, parts, Q: np.ndarray) -> np.ndarray:
     return out
 
 
-def random_configurations(robot: hp.Robot, rng: np.random.Generator, k: int) -> np.ndarray:
-    low, high = robot.position_limits.T
-    return rng.uniform(low, high, (k, robot.dof))
-
-
 def toy_robot(rng: np.random.Generator) -> hp.Robot:
     """A URDF-free 3-joint chain RX -> PZ -> RY with random placements and bounded stroke."""
     model = pin.Model()
@@ -125,10 +123,33 @@ def toy_links(rng: np.random.Generator) -> tuple[LinkBox, ...]:
     )
 
 
-def dense_minimum(checker: col.CollisionChecker, h: np.ndarray, samples: int) -> float:
-    spline = hp.ViaPointSpline(VIA, h)
+def dense_minimum(
+    checker: col.CollisionChecker,
+    h: np.ndarray,
+    samples: int,
+    basins: int = 5,
+    via: np.ndarray = VIA,
+    measure: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> float:
+    """The smallest exact distance along the motion of ``h`` through ``via``: ``samples``
+    times spread evenly, then as many again spread over the step either side of each of the
+    ``basins`` lowest local minima among them. The second pass pins each minimum down to a
+    hundredth of the first grid's step, far closer than uniform sampling of the same cost.
+    ``measure(Q)`` gives the distances ``(k,)`` at configurations ``Q`` (default: the
+    checker's link-obstacle distances)."""
+    if measure is None:
+        measure = lambda Q: checker.distances(Q).distance  # noqa: E731
+    spline = hp.ViaPointSpline(via, h)
     t = np.linspace(0.0, spline.duration, samples)
-    return float(checker.distances(spline(t)).distance.min())
+    d = measure(spline(t))
+    padded = np.concatenate([[np.inf], d, [np.inf]])
+    local = np.flatnonzero((d <= padded[:-2]) & (d <= padded[2:]))
+    lowest = local[np.argsort(d[local])[:basins]]
+    step = spline.duration / (samples - 1)
+    per = max(samples // basins, 101)
+    near = np.concatenate([np.linspace(t[i] - step, t[i] + step, per) for i in lowest])
+    near = np.clip(near, 0.0, spline.duration)
+    return float(min(d.min(), measure(spline(near)).min()))
 
 
 # --- batched forward kinematics ----------------------------------------------------------------
@@ -284,7 +305,7 @@ def test_certified_clearance_is_a_tight_lower_bound_of_the_dense_minimum(near_pa
     checker = near_path_checker
     built = build_batch(H_BENCH, VIA, ZERO_BOUNDARY, "free")
     clear = checker.clearance(built.coeffs, built.intervals)
-    dense = np.array([dense_minimum(checker, h, 20001) for h in H_BENCH])
+    dense = np.array([dense_minimum(checker, h, 4001) for h in H_BENCH])
     assert np.all(np.abs(dense) < 0.1)  # the obstacles are near every path
     assert np.any(dense > 0) and np.any(dense < 0)  # some clear them, some do not
     assert np.all(clear.certified <= dense + 1e-9)
@@ -326,7 +347,7 @@ def test_wildly_overshooting_spline_is_still_certified(near_path_checker):
     )
     full = checker.clearance(built.coeffs, built.intervals)
     stop = checker.clearance(built.coeffs, built.intervals, stop_above=0.0)
-    dense = np.array([dense_minimum(checker, h, 100001) for h in H])
+    dense = np.array([dense_minimum(checker, h, 10001) for h in H])
     assert np.all(full.certified <= dense + 1e-9)
     assert np.all(full.certified >= dense - RESOLUTION)
     assert np.all(stop.certified <= dense + 1e-9)
@@ -366,7 +387,7 @@ def test_thin_obstacle_missed_by_fixed_rate_sampling_is_caught(kind):
     assert np.all(naive > 0)
     # The truth: the arm passes through the obstacle.
     assert checker.distances(spline([t_mid])).distance[0] < 0
-    assert dense_minimum(checker, h, 20001) < 0
+    assert dense_minimum(checker, h, 4001) < 0
     # The certificate is not fooled, neither fully refined nor stopped at the margin 0.
     built = build_batch(h[None, :], VIA, ZERO_BOUNDARY, "free")
     assert checker.clearance(built.coeffs, built.intervals).certified[0] <= 0
@@ -424,7 +445,7 @@ def test_stop_above_decides_like_the_full_refinement_with_fewer_samples(near_pat
     # Still a lower bound of the distance along the motion: below the sampled distances of the
     # full refinement and of an independent dense sampling.
     assert np.all(stop.certified <= full.sampled + 1e-12)
-    dense = np.array([dense_minimum(checker, h, 4001) for h in H])
+    dense = np.array([dense_minimum(checker, h, 1001) for h in H])
     assert np.all(stop.certified <= dense + 1e-12)
     assert np.all(stop.samples <= full.samples)
     assert stop.samples.sum() < full.samples.sum()
@@ -488,7 +509,7 @@ def test_plan_front_is_collision_free_under_a_dense_check(near_path_plan):
     assert result.success
     feasible = front.violation == 0
     assert feasible.any()
-    dense = np.array([dense_minimum(checker, h, 3001) for h in front.intervals])
+    dense = np.array([dense_minimum(checker, h, 1001) for h in front.intervals])
     assert np.all(dense[feasible] > margin)
     # The reported clearance is a certified lower bound for every member, feasible or not.
     assert np.all(front.clearance <= dense + 1e-9)
@@ -621,10 +642,12 @@ def test_self_collision_is_off_by_default_and_certified_when_on():
     via[1, 2] = np.deg2rad(50.0)  # the forearm folds close to the upper arm near via 1
     built = build_batch(H, via, np.zeros((2, 3, 6)), "free")
     found = guarded.clearance(built.coeffs, built.intervals)
+
+    def both(Q: np.ndarray) -> np.ndarray:
+        return np.minimum(guarded.distances(Q).distance, 0.5 * guarded.self_distances(Q))
+
     for i, h in enumerate(H):
-        spline = hp.ViaPointSpline(via, h)
-        Q = spline(np.linspace(0.0, spline.duration, 8001))
-        dense = min(guarded.distances(Q).distance.min(), 0.5 * guarded.self_distances(Q).min())
+        dense = dense_minimum(guarded, h, 2001, via=via, measure=both)
         assert found.certified[i] <= dense + 1e-9
         assert found.certified[i] >= dense - guarded.resolution
     assert plain.self_distances(via).tolist() == [np.inf] * len(via)

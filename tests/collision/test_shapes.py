@@ -9,6 +9,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import random_configurations
 from scipy.spatial.transform import Rotation
 
 from hybridplan.collision.shapes import (
@@ -321,16 +322,11 @@ SEGMENT_BOX = {
 }
 
 
-def random_configurations(robot, rng: np.random.Generator, n: int) -> np.ndarray:
-    lo, hi = robot.position_limits.T
-    return np.vstack([np.zeros(robot.dof), rng.uniform(lo, hi, (n, robot.dof))])
-
-
 def test_link_boxes_contain_the_kinematic_chain():
     robot, boxes = puma560(), {b.name: b for b in puma560_link_boxes()}
     assert set(SEGMENT_BOX.values()) == set(boxes)
     s = np.linspace(0.0, 1.0, 21)[:, None]
-    for q in random_configurations(robot, np.random.default_rng(8), 50):
+    for q in random_configurations(robot, np.random.default_rng(8), 50, with_zero=True):
         T = robot.forward_kinematics(q)
         for (i, j), name in SEGMENT_BOX.items():
             box = boxes[name]
@@ -392,7 +388,7 @@ def test_link_geometry_model_placements_match_forward_kinematics():
     gmodel = link_geometry_model(robot, boxes)
     assert [g.name for g in gmodel.geometryObjects] == [b.name for b in boxes]
     gdata, data = gmodel.createData(), robot.model.createData()
-    for q in random_configurations(robot, np.random.default_rng(9), 10):
+    for q in random_configurations(robot, np.random.default_rng(9), 10, with_zero=True):
         pin.updateGeometryPlacements(robot.model, data, gmodel, gdata, q)
         T = robot.forward_kinematics(q)
         for k, box in enumerate(boxes):

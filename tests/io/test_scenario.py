@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import DOCS, SCENARIOS
 
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.io.scenario import ScenarioError, load_scenario, parse_scenario, rpy_matrix
 from hybridplan.robot import puma560_link_boxes
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 PAPER = SCENARIOS / "paper.toml"
 TINY = hp.SwarmConfig(size=8, iterations=4, repository=8)
 
@@ -451,7 +451,7 @@ def test_config_replace_keeps_working():
 
 
 def test_the_documented_example_file_parses():
-    page = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    page = (DOCS / "scenarios.md").read_text()
     example = re.findall(r"```toml\n(.*?)```", page, re.DOTALL)[0]
     s = parse_scenario(tomllib.loads(example), Path("cell.toml"))
     assert s.name == "cell" and len(s.obstacles) == 3 and len(s.robot.links) == 1
