@@ -1,9 +1,10 @@
 """The ``hybridplan`` command: plan a scenario file, many at once, or the paper benchmark.
 
     hybridplan plan SCENE.toml --out DIR [--seed N] [--no-refine] [--rate HZ] [--quiet]
+                    [--no-figures]
     hybridplan plan-many SCENE.toml... --out DIR [--scheduler ADDRESS | --workers N]
-                         [--seed N] [--no-refine] [--rate HZ] [--quiet]
-    hybridplan demo --out DIR [--seed N] [--no-refine] [--rate HZ] [--quiet]
+                         [--seed N] [--no-refine] [--rate HZ] [--quiet] [--no-figures]
+    hybridplan demo --out DIR [--seed N] [--no-refine] [--rate HZ] [--quiet] [--no-figures]
 
 ``plan`` and ``demo`` write ``result.json`` (the front, the selection, metrics, timings, solver
 statuses, versions), ``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the
@@ -35,6 +36,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 from tqdm import tqdm
 
@@ -49,6 +51,9 @@ from .optimize.refine import Refinement
 from .planner import plan
 from .result import PlanResult
 from .robot import puma560
+
+if TYPE_CHECKING:  # only for annotations: the figures import matplotlib when they are made
+    from matplotlib.figure import Figure
 
 # What reading a scenario file can raise for a bad file (not a bug): exit code 2.
 _INVALID = (InvalidInput, NotSupportedYet, OSError)
@@ -119,6 +124,11 @@ def _parser() -> argparse.ArgumentParser:
             "--rate", type=_rate, default=1000.0, help="trajectory.csv sample rate (Hz, 1000)"
         )
         sub.add_argument("--quiet", action="store_true", help="no progress and no summary")
+        sub.add_argument(
+            "--no-figures",
+            action="store_true",
+            help="write result.json and trajectory.csv only, no PNG plots (faster for batches)",
+        )
     return parser
 
 
@@ -171,7 +181,7 @@ class _Progress:
 
 
 def _figures(result: PlanResult, out: Path, deg: bool) -> list[Path]:
-    items: list[tuple[str, Callable[[], object]]] = [
+    items: list[tuple[str, Callable[[], Figure]]] = [
         (
             "front.png",
             (lambda: plotting.plot_refinement(result))
@@ -228,9 +238,12 @@ def _plan(scenario: Scenario, quiet: bool) -> PlanResult:
         progress.close()
 
 
-def write_outputs(scenario: Scenario, result: PlanResult, out: Path, rate: float) -> list[Path]:
-    """Write ``result.json``, ``trajectory.csv`` (at ``rate`` Hz) and the PNG plots of a plan
-    of ``scenario`` into ``out`` (created if missing); return the paths written."""
+def write_outputs(
+    scenario: Scenario, result: PlanResult, out: Path, rate: float, figures: bool = True
+) -> list[Path]:
+    """Write ``result.json``, ``trajectory.csv`` (at ``rate`` Hz) and, with ``figures``, the PNG
+    plots of a plan of ``scenario`` into ``out`` (created if missing); return the paths
+    written."""
     out.mkdir(parents=True, exist_ok=True)
     names = scenario.joint_names
     # A prismatic joint's positions are metres in any file: degrees only for all-revolute arms.
@@ -238,7 +251,7 @@ def write_outputs(scenario: Scenario, result: PlanResult, out: Path, rate: float
     return [
         export.write_result_json(out / "result.json", result, names),
         export.write_csv(out / "trajectory.csv", result.trajectory, rate, units, names),
-        *_figures(result, out, units == "deg"),
+        *(_figures(result, out, units == "deg") if figures else ()),
     ]
 
 
@@ -249,11 +262,12 @@ def run(
     refine: bool = True,
     rate: float = 1000.0,
     quiet: bool = False,
+    figures: bool = True,
 ) -> int:
     """Plan ``scenario``, write the outputs into ``out`` and return the exit code."""
     scenario = _configured(scenario, seed, refine)
     result = _plan(scenario, quiet)
-    written = write_outputs(scenario, result, out, rate)
+    written = write_outputs(scenario, result, out, rate, figures)
     if not result.success:
         print(f"hybridplan: {scenario.name}: {result.message}", file=sys.stderr)
         return 1
@@ -365,7 +379,7 @@ def _connect(client_class: type, address: str, stack: contextlib.ExitStack) -> o
     return client
 
 
-def _finish(scene: _Scene, task: TaskResult, out: Path, rate: float) -> None:
+def _finish(scene: _Scene, task: TaskResult, out: Path, rate: float, figures: bool) -> None:
     """Record a finished task and write its outputs (here: workers may not share our disk)."""
     scene.seconds = task.seconds
     if not task.ok:
@@ -374,12 +388,14 @@ def _finish(scene: _Scene, task: TaskResult, out: Path, rate: float) -> None:
         scene.status = SceneStatus.ERROR
         scene.reason = text or _one_line(f"{type(error).__name__}: {error}")
         return
+    assert scene.scenario is not None  # only scenes that were read are planned
+    assert task.result is not None  # a task that raised no error has its result
     scene.result = task.result
     scene.status = SceneStatus(task.result.status.value)
     if not task.result.success:
         scene.reason = _one_line(task.result.message)
     try:
-        write_outputs(scene.scenario, task.result, out / scene.folder, rate)
+        write_outputs(scene.scenario, task.result, out / scene.folder, rate, figures)
     except (OSError, HybridplanError) as error:
         scene.status = SceneStatus.ERROR
         scene.reason = f"writing the outputs failed: {_one_line(error)}"
@@ -394,6 +410,7 @@ def _row(scene: _Scene) -> tuple:
     if r is not None:
         T, S2 = (float(v) for v in r.front.objectives[r.selected])
         size = len(r.front)
+        assert scene.scenario is not None  # a scene with a result was read
         if scene.scenario.obstacles and math.isfinite(r.clearance):
             clearance = float(r.clearance)
     seconds = scene.seconds if math.isfinite(scene.seconds) else None
@@ -451,6 +468,7 @@ def run_many(
     refine: bool = True,
     rate: float = 1000.0,
     quiet: bool = False,
+    figures: bool = True,
 ) -> int:
     """Plan every scenario file of ``paths``, write each one's outputs into ``out/<stem>`` and
     the summary into ``out/summary.csv``; return the exit code.
@@ -468,6 +486,7 @@ def run_many(
     with contextlib.ExitStack() as stack:
         executor: object = None
         if valid and client_class is not None:
+            assert scheduler is not None  # client_class is looked up only for a scheduler
             executor = _connect(client_class, scheduler, stack)
         elif valid:
             processes = min(workers or os.cpu_count() or 1, len(valid))
@@ -476,12 +495,13 @@ def run_many(
         bar = tqdm(total=len(valid), desc="scenes", unit="scene", disable=True if quiet else None)
 
         def finished(index: int, task: TaskResult) -> None:
-            _finish(valid[index], task, out, rate)
+            _finish(valid[index], task, out, rate, figures)
             bar.set_postfix_str(f"{valid[index].path.name}: {valid[index].status.value}")
             bar.update(1)
 
         try:
-            plan_many([scene.scenario for scene in valid], executor=executor, callback=finished)
+            tasks = cast(list[Scenario], [scene.scenario for scene in valid])  # all were read
+            plan_many(tasks, executor=executor, callback=finished)
         finally:
             bar.close()
     summary = _write_summary(scenes, out / "summary.csv")
@@ -517,9 +537,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 refine=not args.no_refine,
                 rate=args.rate,
                 quiet=args.quiet,
+                figures=not args.no_figures,
             )
         scenario = demo_scenario() if args.command == "demo" else load_scenario(args.scene)
-        return run(scenario, args.out, args.seed, not args.no_refine, args.rate, args.quiet)
+        return run(
+            scenario,
+            args.out,
+            args.seed,
+            not args.no_refine,
+            args.rate,
+            args.quiet,
+            not args.no_figures,
+        )
     except _INVALID as error:
         print(f"hybridplan: {error}", file=sys.stderr)
         return 2

@@ -54,7 +54,7 @@ class Limits:
     def dof(self) -> int:
         return int(self.velocity.shape[0])
 
-    def with_position(self, position: object) -> Limits:
+    def with_position(self, position: np.ndarray | None) -> Limits:
         """A copy with ``position`` set (used to fill in the robot's joint limits)."""
         return Limits(self.velocity, self.acceleration, self.jerk, position)
 

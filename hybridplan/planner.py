@@ -74,7 +74,9 @@ def plan(
     if not isinstance(config, PlannerConfig):
         raise InvalidInput(f"config must be a PlannerConfig, got {type(config).__name__}")
     run_on = _executor(config, executor)
-    inputs = PlanInputs(via, limits, robot, obstacles, boundary)
+    # PlanInputs checks and normalises what plan() accepts (array_like via, robot and boundary
+    # None for the defaults, any obstacle sequence); its fields are typed as stored.
+    inputs = PlanInputs(via, limits, robot, obstacles, boundary)  # type: ignore[arg-type]
     problem = inputs.problem(config)
     setup = time.perf_counter()
     records: tuple[Refinement, ...] = ()

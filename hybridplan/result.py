@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from .optimize.front import Front, Metrics, PlanStatus
 from .optimize.problem import Evaluation, TrajectoryProblem
 from .optimize.refine import Refinement
 from .trajectory.spline import ViaPointSpline
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,7 +79,7 @@ class PlanResult:
         :attr:`trajectory`)."""
         return self.problem.spline(self.front.intervals[self._index(i)])
 
-    def evaluate(self, members: object = None) -> Evaluation:
+    def evaluate(self, members: ArrayLike | None = None) -> Evaluation:
         """Objectives, exact limit excess, certified clearance and violation of the front's
         members ``members`` (indices; all by default), computed again from :attr:`inputs`."""
         index = np.arange(len(self.front))

@@ -10,7 +10,8 @@ differences. CasADi cannot trace coal, hence a ``casadi.Callback`` that supplies
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -101,14 +102,16 @@ class DistanceCallback(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self._k, 1)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[ca.DM]) -> list[ca.DM]:
         values, _ = self._cache.at(arg[0])
         return [ca.DM(values)]
 
     def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
+    def get_jacobian(
+        self, name: str, inames: Sequence[str], onames: Sequence[str], opts: Mapping[str, Any]
+    ) -> ca.Function:
         self._jacobian = _DistanceJacobian(name, self._cache, self._dof, opts)
         return self._jacobian
 
@@ -116,7 +119,7 @@ class DistanceCallback(ca.Callback):
 class _DistanceJacobian(ca.Callback):
     """The block-diagonal Jacobian of :class:`DistanceCallback`."""
 
-    def __init__(self, name: str, cache: _Cache, dof: int, opts: dict) -> None:
+    def __init__(self, name: str, cache: _Cache, dof: int, opts: Mapping[str, Any]) -> None:
         ca.Callback.__init__(self)
         self._cache = cache
         self._k = len(cache.pairs)
@@ -140,7 +143,7 @@ class _DistanceJacobian(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return self._pattern
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[ca.DM]) -> list[ca.DM]:
         _, gradients = self._cache.at(arg[0])
         # Column c = k * dof + j holds one entry, row k: the nonzeros in column order are the
         # gradients row after row.

@@ -111,6 +111,7 @@ class Box(_Convex):
 
     def pose(self) -> np.ndarray:
         """``(4, 4)`` world transform of the local frame."""
+        assert self.rotation is not None  # __post_init__ stores the identity for None
         return homogeneous(self.rotation, self.center)
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
@@ -136,6 +137,7 @@ class _Axial(_Convex):
 
     def pose(self) -> np.ndarray:
         """``(4, 4)`` world transform of the local frame."""
+        assert self.rotation is not None  # __post_init__ stores the identity for None
         return homogeneous(self.rotation, self.center)
 
 

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import as_completed
 from dataclasses import dataclass
 from os import PathLike
+from typing import Any, cast
 
 from ..config import PlannerConfig
 from ..errors import InvalidInput
@@ -47,10 +48,12 @@ class TaskResult:
         """The result, or the task's error raised here."""
         if self.error is not None:
             raise self.error
+        assert self.result is not None  # a task that raised no error has its result
         return self.result
 
 
-Task = object  # a Scenario, a scenario file path, or a mapping of plan() keyword arguments
+# A Scenario, a scenario file path, or a mapping of plan() keyword arguments.
+Task = Scenario | str | PathLike[str] | Mapping[str, Any]
 
 
 def _task_name(index: int, task: Task) -> str:
@@ -138,10 +141,10 @@ def plan_many(
     results: list[TaskResult | None] = [None] * len(tasks)
     if executor is None:
         for i, task in enumerate(tasks):
-            results[i] = run_task(names[i], task)
+            results[i] = found = run_task(names[i], task)
             if callback is not None:
-                callback(i, results[i])
-        return results
+                callback(i, found)
+        return cast(list[TaskResult], results)  # every slot was filled above
     check_executor(executor)
     pool, _, owned = resolve_executor(executor)
     try:
@@ -149,12 +152,14 @@ def plan_many(
         for future in as_completed(futures):
             i = futures[future]
             try:
-                results[i] = future.result()
+                found = future.result()
             except Exception as error:  # the call itself failed: a lost worker, pickling
-                results[i] = TaskResult(names[i], None, error, traceback.format_exc())
+                found = TaskResult(names[i], None, error, traceback.format_exc())
+            results[i] = found
             if callback is not None:
-                callback(i, results[i])
+                callback(i, found)
     finally:
         if owned:
             pool.shutdown(wait=True, cancel_futures=True)
-    return results
+    # as_completed has yielded every future (or raised): each slot holds its task's result.
+    return cast(list[TaskResult], results)

@@ -23,6 +23,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
+from typing import Protocol, TypeGuard, TypeVar, cast
 
 import numpy as np
 
@@ -34,7 +35,15 @@ from ..optimize.refine import Job, Refinement, Refiner, run_job
 # --------------------------------------------------------------------------- executors
 
 
-def is_dask_client(obj: object) -> bool:
+class _DaskClient(Protocol):
+    """What is used of a ``dask.distributed.Client`` (Dask stays an optional dependency)."""
+
+    def get_executor(self, *, pure: bool) -> Executor: ...
+
+    def nthreads(self) -> dict[str, int]: ...
+
+
+def is_dask_client(obj: object) -> TypeGuard[_DaskClient]:
     """Whether ``obj`` is a ``dask.distributed.Client`` (checked without importing Dask)."""
     return any(
         f"{c.__module__}.{c.__qualname__}" == "distributed.client.Client" for c in type(obj).__mro__
@@ -72,10 +81,11 @@ def resolve_executor(executor: object) -> tuple[Executor, int, bool]:
             return executor, _dask_threads(client), False
         count = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
         return executor, int(count), False
+    assert isinstance(executor, (int, np.integer))  # check_executor lets only a count through
     return ProcessPoolExecutor(int(executor)), int(executor), True
 
 
-def _dask_threads(client: object) -> int:
+def _dask_threads(client: _DaskClient) -> int:
     return max(1, sum(client.nthreads().values()))
 
 
@@ -88,14 +98,17 @@ def _dask_threads(client: object) -> int:
 _BUILT: OrderedDict[str, dict[tuple, TrajectoryProblem | Refiner]] = OrderedDict()
 _PROBLEMS_KEPT = 8
 _BUILT_LOCK = threading.Lock()
+_Built = TypeVar("_Built", TrajectoryProblem, Refiner)
 
 
-def _cached(token: str, key: tuple, build: Callable[[], object]) -> object:
+def _cached(token: str, key: tuple, build: Callable[[], _Built]) -> _Built:
     with _BUILT_LOCK:
         found = _BUILT.get(token, {}).get(key)
         if found is not None:
             _BUILT.move_to_end(token)
-            return found
+            # The key says what was stored: (thread, None) a problem, (thread, config) a
+            # refiner, and every caller asks for the same kind under the same key.
+            return cast(_Built, found)
     value = build()
     with _BUILT_LOCK:
         _BUILT.setdefault(token, {})[key] = value
@@ -172,7 +185,8 @@ class Workers:
         finally:
             for future in futures:
                 future.cancel()
-        return done
+        # as_completed has yielded every future (or raised): each slot holds its record.
+        return cast(list[Refinement], done)
 
 
 @contextmanager

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..collision.shapes import Union
+from ..collision.shapes import Obstacle, Union
 from ..errors import InvalidInput
 from ..inputs import PlanInputs
 from ..result import PlanResult
@@ -259,7 +259,7 @@ def versions() -> dict[str, str | None]:
     return {key: _version(dists, module) for key, dists, module in _PACKAGES}
 
 
-def _obstacle_dict(obstacle: object) -> dict:
+def _obstacle_dict(obstacle: Obstacle) -> dict:
     """One obstacle as ``{"shape": "sphere", ...its fields}`` (a union lists its ``parts``)."""
     fields = {f.name: getattr(obstacle, f.name) for f in dataclasses.fields(obstacle)}
     if isinstance(obstacle, Union):

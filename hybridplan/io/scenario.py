@@ -316,6 +316,7 @@ def _via(
             key, q = f"via[{i}]", point
         rows.append(r.numbers(key, q, robot.dof, one) * scale)
     via = np.array(rows)
+    assert limits.position is not None  # _limits always fills in the position bounds
     lower, upper = limits.position[:, 0], limits.position[:, 1]
     outside = (via < lower) | (via > upper)
     if outside.any():

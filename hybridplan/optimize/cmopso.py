@@ -69,6 +69,9 @@ def mutate(
 ) -> np.ndarray:
     """Each particle, with ``probability``, redraws one coordinate within ``+-probability`` of
     the box width around its value (clipped to the box); ``(m, n)`` in and out."""
+    # Declared so that numpy's stubs pick the array overloads of the draws below.
+    m: int
+    n: int
     m, n = pos.shape
     chosen = rng.random(m) < probability
     dims = rng.integers(0, n, size=m)

@@ -393,9 +393,9 @@ def spread(
     if ref is not None and ref.shape[0] == 0:
         raise InvalidInput("reference must have at least one member but has shape (0, 2)")
     if normalize:
-        f, lo, scale = _scaled(f, ideal, nadir)
+        f, lo, width = _scaled(f, ideal, nadir)
         if ref is not None:
-            ref = (ref - lo) / scale
+            ref = (ref - lo) / width
     with_reference = ref is not None
     m = f.shape[0]
     if m < 2:

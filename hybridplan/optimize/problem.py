@@ -157,6 +157,7 @@ class TrajectoryProblem:
 
     def _check_via_clearance(self) -> None:
         """Every trajectory passes through the via-points: one in collision makes all fail."""
+        assert self.collision is not None  # called only when there is a checker
         found = self.collision.distances(self.via)
         bad = np.flatnonzero(found.distance <= self.margin)
         if bad.size:

@@ -51,16 +51,19 @@ def obstacle_scene(name: str) -> tuple[np.ndarray, tuple]:
     optimum passes (so it collides) while every via configuration stays clear;
     ``examples/paper_obstacles.py`` verifies both and prints the margins.
     """
-    wrist = Sphere(radius=0.06, center=(-0.226, -0.362, -0.019))
+    wrist = Sphere(radius=0.06, center=np.array([-0.226, -0.362, -0.019]))
     scenes = {
         "a": (via(), (wrist,)),
-        "b": (via(), (wrist, Box(size=(0.1, 0.1, 0.1), center=(0.49, 0.11, 0.28)))),
+        "b": (
+            via(),
+            (wrist, Box(size=np.array([0.1, 0.1, 0.1]), center=np.array([0.49, 0.11, 0.28]))),
+        ),
         "c": (
             np.vstack([via()[:-1], np.deg2rad(SCENE_C_END_DEG)]),
             (
-                Sphere(radius=0.06, center=(-0.235, -0.32, -0.036)),
-                Box(size=(0.1, 0.1, 0.1), center=(0.44, 0.078, 0.359)),
-                Cylinder(radius=0.04, length=0.2, center=(-0.455, -0.274, -0.007)),
+                Sphere(radius=0.06, center=np.array([-0.235, -0.32, -0.036])),
+                Box(size=np.array([0.1, 0.1, 0.1]), center=np.array([0.44, 0.078, 0.359])),
+                Cylinder(radius=0.04, length=0.2, center=np.array([-0.455, -0.274, -0.007])),
             ),
         ),
     }

@@ -19,6 +19,8 @@ if TYPE_CHECKING:  # only for annotations; never imported at run time by this mo
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from ..result import PlanResult
+
 
 def _extra_fronts(reference: object, labels: Sequence[str] | None) -> list[tuple[np.ndarray, str]]:
     """Normalise ``reference`` to a list of ``((k, 2) objectives, label)``."""
@@ -138,7 +140,7 @@ def plot_front(
     return fig
 
 
-def plot_refinement(result: object, title: str | None = None) -> Figure:
+def plot_refinement(result: PlanResult, title: str | None = None) -> Figure:
     """The refined front of a :class:`PlanResult` planned with refinement, the swarm's feasible
     members overlaid (what the Ipopt stage changed)."""
     swarm = getattr(result, "swarm_front", None)

@@ -18,6 +18,8 @@ from ._common import check_trajectory, figure
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
     from matplotlib.figure import Figure
 
+    from ..collision.shapes import ConvexObstacle
+
 # ---------------------------------------------------------------------------- Cartesian space
 
 
@@ -132,7 +134,7 @@ def _revolved(profile_r: np.ndarray, profile_z: np.ndarray, pose: np.ndarray, n:
     return world[..., 0], world[..., 1], world[..., 2]
 
 
-def _obstacle_outline(part: object) -> tuple[str, object]:
+def _obstacle_outline(part: ConvexObstacle) -> tuple[str, Sequence[np.ndarray]]:
     """``("surface", (X, Y, Z))`` or ``("polygons", list of (k, 3))`` describing one convex part."""
     pose = part.pose()
     if isinstance(part, Box):
@@ -162,7 +164,7 @@ def _obstacle_outline(part: object) -> tuple[str, object]:
     )
 
 
-def _describe(part: object) -> str:
+def _describe(part: ConvexObstacle) -> str:
     c = ", ".join(f"{v:.3g}" for v in part.bounding_sphere()[0])
     if isinstance(part, Sphere):
         return f"sphere r = {part.radius:.3g} m at ({c})"
@@ -176,7 +178,7 @@ def _describe(part: object) -> str:
     return f"convex hull of {part.points.shape[0]} points"
 
 
-def _draw_obstacle(ax, part: object, color: str, label: str):
+def _draw_obstacle(ax, part: ConvexObstacle, color: str, label: str):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     kind, data = _obstacle_outline(part)
@@ -304,17 +306,17 @@ def plot_path_3d(
         n_edges = len(segments)
         skeleton = np.vstack([np.zeros(3), poses[: robot.dof, :3, 3], poses[-1, :3, 3]])
         segments += [skeleton[j : j + 2] for j in range(skeleton.shape[0] - 1)]
-        color = np.array(cmap(0.85 * n / max(len(times) - 1, 1)))
+        arm_color = np.array(cmap(0.85 * n / max(len(times) - 1, 1)))
         # Thin, faint box edges and a bold skeleton through the joint origins: the boxes show
         # the volume that is checked, the skeleton which instant a box belongs to.
-        faint = np.r_[color[:3], 0.4]
-        segment_colors = [faint] * n_edges + [color] * (len(segments) - n_edges)
+        faint = np.r_[arm_color[:3], 0.4]
+        segment_colors = [faint] * n_edges + [arm_color] * (len(segments) - n_edges)
         widths = [0.7] * n_edges + [2.4] * (len(segments) - n_edges)
         arm = Line3DCollection(segments, colors=segment_colors, linewidths=widths)
         arm.set_gid("arm")
         arm.set_label(f"arm at t = {t:.2f} s")
         ax.add_collection3d(arm)
-        arm_colors.append(color)
+        arm_colors.append(arm_color)
 
     points = np.concatenate(cloud)
     low, high = points.min(axis=0), points.max(axis=0)
@@ -337,7 +339,14 @@ def plot_path_3d(
         if h.get_gid() == "obstacle":
             handles[i] = Patch(facecolor=next(obstacle_colors), alpha=0.6, label=h.get_label())
         elif h.get_gid() == "arm":
-            handles[i] = Line2D([], [], color=next(skeleton_colors), lw=2.4, label=h.get_label())
+            handles[i] = Line2D(
+                [],
+                [],
+                # matplotlib takes an RGBA array as a colour; its stubs list tuples and strings.
+                color=next(skeleton_colors),  # type: ignore[arg-type]
+                lw=2.4,
+                label=h.get_label(),
+            )
     fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize="small")
     return fig
 

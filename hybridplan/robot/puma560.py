@@ -92,7 +92,9 @@ _WRIST_HALF = 0.06  # estimate
 _FLANGE = 0.056
 
 
-def _translation(x: float, y: float, z: float) -> np.ndarray:
+def _translation(
+    x: float | np.floating, y: float | np.floating, z: float | np.floating
+) -> np.ndarray:
     return homogeneous(np.eye(3), np.array([x, y, z]))
 
 

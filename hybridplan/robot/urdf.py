@@ -15,6 +15,7 @@ import importlib.metadata
 from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
+from typing import cast
 
 import coal
 import numpy as np
@@ -54,7 +55,7 @@ def enclosing_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] == 0:
         raise InvalidInput(f"points must have shape (k, 3) with k >= 1, got {points.shape}")
-    best = None
+    best: tuple[np.ndarray, np.ndarray] | None = None
     centred = points - points.mean(axis=0)
     _, vectors = np.linalg.eigh(centred.T @ centred)
     if np.linalg.det(vectors) < 0:
@@ -68,6 +69,7 @@ def enclosing_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             pose[:3, :3] = axes
             pose[:3, 3] = axes @ (0.5 * (low + high))
             best = (half, pose)
+    assert best is not None  # the loop always tries two frames
     return best
 
 
@@ -114,7 +116,9 @@ def _example_robot_data() -> Path:
             "the UR5 model comes from the 'example-robot-data' package: "
             "pip install 'hybridplan[robots]' (or example-robot-data)"
         ) from None
-    return Path(dist.locate_file("cmeel.prefix/share"))
+    # An installed distribution locates files as pathlib paths; typeshed only promises the
+    # SimplePath protocol (which os.PathLike is not).
+    return Path(cast(PathLike[str], dist.locate_file("cmeel.prefix/share")))
 
 
 def ur5() -> Robot:

@@ -205,6 +205,7 @@ def _span_ranges(
         cap_hi = span_max[order].max(axis=1, keepdims=True)
         cap_lo = span_min[order].min(axis=1, keepdims=True)
         if upper is not None:
+            assert lower is not None  # the bounds come as a pair (limit_check)
             cap_hi = np.maximum(cap_hi, upper[order])
             cap_lo = np.minimum(cap_lo, lower[order])
         need[order] = (hulls[order][0] > cap_hi) | (hulls[order][1] < cap_lo)
@@ -212,7 +213,12 @@ def _span_ranges(
         known = np.max(
             [r.max(axis=(1, 2)) for r in _scale_ratios(span_max, span_min, scale_limits)], axis=0
         )
-        hull_ratio = _scale_ratios([None, hulls[1][0]], [None, hulls[1][1]], scale_limits[:1])[0]
+        # Order 0 (position) is never read for velocity alone, hence the placeholders.
+        hull_ratio = _scale_ratios(
+            [None, hulls[1][0]],  # type: ignore[list-item]
+            [None, hulls[1][1]],  # type: ignore[list-item]
+            scale_limits[:1],
+        )[0]
         need[1] = need[1] | (hull_ratio > known[:, None, None])
     rows = need[0] | need[1]
     if np.any(rows):

@@ -68,9 +68,10 @@ def _basis_derivatives(window: list, u: Any, n_ders: int) -> list[list[Any]]:
     Written by hand because neither scipy nor CasADi gives basis values as expressions of knots.
     """
     p = DEGREE
-    left = [None] * (p + 1)
-    right = [None] * (p + 1)
-    ndu = [[None] * (p + 1) for _ in range(p + 1)]
+    # Entries are floats, numpy arrays or CasADi SX; None marks a slot not yet written.
+    left: list[Any] = [None] * (p + 1)
+    right: list[Any] = [None] * (p + 1)
+    ndu: list[list[Any]] = [[None] * (p + 1) for _ in range(p + 1)]
     ndu[0][0] = 1.0
     for j in range(1, p + 1):
         left[j] = u - window[p - j]  # u - u_{i+1-j}
@@ -82,9 +83,11 @@ def _basis_derivatives(window: list, u: Any, n_ders: int) -> list[list[Any]]:
             ndu[r][j] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         ndu[j][j] = saved
-    ders = [[ndu[j][p] for j in range(p + 1)]] + [[None] * (p + 1) for _ in range(n_ders)]
+    ders: list[list[Any]] = [[ndu[j][p] for j in range(p + 1)]] + [
+        [None] * (p + 1) for _ in range(n_ders)
+    ]
     for r in range(p + 1):
-        a = [[None] * (p + 1), [None] * (p + 1)]
+        a: list[list[Any]] = [[None] * (p + 1), [None] * (p + 1)]
         s1, s2 = 0, 1
         a[0][0] = 1.0
         for k in range(1, n_ders + 1):
@@ -122,7 +125,7 @@ class Construction:
     duration: Any
     knots: Any  # normalised to [0, 1]: numpy (m, n+12), CasADi (n+12, 1)
     control_points: Any  # numpy (m, N, dof), CasADi (N, dof)
-    coeffs: list
+    coeffs: Any  # list of 6 per-order arrays; build_batch stacks them to numpy (m, S, 6, dof)
     jerk_rms: Any  # per joint sqrt(1/T int jerk^2): numpy (m, dof), CasADi (1, dof)
     jerk_objective: Any  # S2 = sum over joints: numpy (m,), CasADi scalar
 

@@ -24,11 +24,11 @@ class CasadiOps:
     """
 
     @staticmethod
-    def rows(x: object) -> int:
+    def rows(x: np.ndarray | ca.SX | ca.DM) -> int:
         return int(x.shape[0])
 
     @staticmethod
-    def cols(x: object) -> int:
+    def cols(x: np.ndarray | ca.SX | ca.DM) -> int:
         return int(x.shape[1])
 
     @staticmethod
@@ -36,7 +36,7 @@ class CasadiOps:
         return h[k]
 
     @staticmethod
-    def row(x: object, k: int) -> ca.SX | ca.DM:
+    def row(x: np.ndarray | ca.SX | ca.DM, k: int) -> ca.SX | ca.DM:
         if isinstance(x, np.ndarray):
             return ca.DM(x[k][None, :])
         return x[k, :]

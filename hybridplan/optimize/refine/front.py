@@ -70,6 +70,7 @@ def refine_front(
     if config.members == "all" and config.anchors and feasible.size:
         fastest = feasible[np.argmin(F[feasible, 0])]
         smoothest = feasible[np.argmin(F[feasible, 1])]
+        minimise: Objective
         for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
             jobs.append(AnchorJob(X[index], F[index], float(CV[index]), minimise))
     done = run(refiner, jobs, callback)
@@ -79,12 +80,12 @@ def refine_front(
         note(record)
     if config.members == "all":
         for _ in range(config.fill_gaps):
-            record = _fill_gap(refiner, out, out_F, out_CV)
-            if record is None:
+            gap = _fill_gap(refiner, out, out_F, out_CV)
+            if gap is None:
                 break
-            note(record)
+            note(gap)
             if callback is not None:
-                callback(record)
+                callback(gap)
     return out, tuple(records)
 
 

@@ -133,7 +133,9 @@ class EpsilonNLP:
         ``minimise`` with the other objective at most ``budget`` (``inf``: unbounded), the
         working set's limits inside their bands and its distances above their target."""
         problem = self.problem
-        parts, lower, upper = [], [], []
+        parts: list[ca.MX] = []
+        lower: list[np.ndarray | list[float]] = []
+        upper: list[np.ndarray | list[float]] = []
         if limits.span.size:
             parts.append(self._limit_values(limits))
             lower.append(np.full(limits.span.size, -1.0 + _BACKOFF))
@@ -146,13 +148,14 @@ class EpsilonNLP:
         if distances is not None and distances.pairs:
             rows = ca.DM(self.rows(distances.span, distances.x))
             configurations = ca.mtimes(rows, self._coeffs)  # (K, dof)
+            assert problem.collision is not None  # distance pairs come only from a checker
             callback = DistanceCallback(problem.collision, distances.pairs)
             parts.append(callback(ca.vec(configurations.T)))
             lower.append(np.full(len(distances.pairs), distances.target))
             upper.append(np.full(len(distances.pairs), np.inf))
         objective = self._jerk if minimise == "jerk" else self._duration
         g = ca.vertcat(*parts) if parts else ca.MX(0, 1)
-        options = {
+        options: dict[str, bool | int | float | str] = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -181,7 +184,7 @@ class RoundSolver:
         self.solver = solver
         self.callback = callback
 
-    def __call__(self, **kwargs: object) -> dict:
+    def __call__(self, **kwargs: np.ndarray | float) -> dict:
         return self.solver(**kwargs)
 
     def stats(self) -> dict:

@@ -56,8 +56,8 @@ def reference_front(
         found_F.append(sol.evaluation.objectives[0])
         return sol.intervals
 
-    fast = [keep(refiner.solve(h, "time")) for h in starts]
-    fast = [h for h in fast if h is not None]
+    tried = [keep(refiner.solve(h, "time")) for h in starts]
+    fast = [h for h in tried if h is not None]
     if not fast:
         raise InvalidInput("reference_front: no feasible fastest trajectory was found")
     fastest = min(fast, key=lambda h: h.sum())
@@ -74,7 +74,9 @@ def reference_front(
                 if best is None or S2 < best[0]:
                     best = (S2, sol)
         if best is not None:
-            previous = keep(best[1])
+            kept = keep(best[1])
+            assert kept is not None  # best holds a feasible solution
+            previous = kept
     X, F = np.array(found_X), np.array(found_F)
     mask = front_mask(F, np.zeros(len(F)))
     X, F = X[mask], F[mask]
