@@ -12,8 +12,8 @@ planning (shipping the task and its result, scheduling, idle workers at the end)
 cluster start-up are timed apart. Every mode's fronts are checked to equal the serial ones.
 
 Part 2, one large swarm: scene (c) on the default swarm (100 x 50) with
-``PlannerConfig(parallel=...)``: serial, the process pool, the Dask cluster; the swarm stage's
-wall time and whether the front equals the serial one.
+``PlannerConfig(workers=...)`` or ``plan(executor=client)``: serial, the process pool, the Dask
+cluster; the swarm stage's wall time and whether the front equals the serial one.
 
 Part 3, the refinement on workers: every member refined (``refine="all"``: each member's solve
 and the two anchors one call per worker, the gap fillers in this process) on the obstacle-free
@@ -107,10 +107,21 @@ def print_many(rows: list[dict], startup: dict[str, float], n: int) -> None:
         )
 
 
-def swarm_row(label: str, config: hp.PlannerConfig, reference: hp.PlanResult | None) -> dict:
+def run_on(config: hp.PlannerConfig, on: object) -> tuple[hp.PlannerConfig, object]:
+    """``(config, executor)`` for running on ``on``: a number of processes goes in the
+    configuration, a Dask client is passed to plan()."""
+    if isinstance(on, int):
+        return dataclasses.replace(config, workers=on), None
+    return config, on
+
+
+def swarm_row(
+    label: str, config: hp.PlannerConfig, on: object, reference: hp.PlanResult | None
+) -> dict:
     via, obstacles = paper.obstacle_scene("c")
+    config, executor = run_on(config, on)
     start = time.perf_counter()
-    result = hp.plan(via, obstacles, limits=paper.limits(), config=config)
+    result = hp.plan(via, obstacles, limits=paper.limits(), config=config, executor=executor)
     wall = time.perf_counter() - start
     return dict(
         mode=label,
@@ -125,10 +136,10 @@ def swarm_row(label: str, config: hp.PlannerConfig, reference: hp.PlanResult | N
 def print_swarm(rows: list[dict], swarm: hp.SwarmConfig) -> None:
     print(
         f"\nPart 2: one plan of scene (c), swarm {swarm.size} x {swarm.iterations}, "
-        "PlannerConfig(parallel=...)"
+        "PlannerConfig(workers=...) or plan(..., executor=client)"
     )
     header = (
-        f"{'parallel':<22} {'plan s':>8} {'swarm s':>8} {'us/eval':>8} {'speed-up':>8} "
+        f"{'where':<22} {'plan s':>8} {'swarm s':>8} {'us/eval':>8} {'speed-up':>8} "
         f"{'same front':>10}"
     )
     print(header)
@@ -142,12 +153,15 @@ def print_swarm(rows: list[dict], swarm: hp.SwarmConfig) -> None:
         )
 
 
-def refine_row(label: str, scene: str, config: hp.PlannerConfig, reference: dict | None) -> dict:
+def refine_row(
+    label: str, scene: str, config: hp.PlannerConfig, on: object, reference: dict | None
+) -> dict:
     via, obstacles = paper.via(), []
     if scene != "free":
         via, obstacles = paper.obstacle_scene(scene)
+    config, executor = run_on(config, on)
     start = time.perf_counter()
-    result = hp.plan(via, obstacles, limits=paper.limits(), config=config)
+    result = hp.plan(via, obstacles, limits=paper.limits(), config=config, executor=executor)
     wall = time.perf_counter() - start
     same = True
     if reference is not None:
@@ -169,9 +183,9 @@ def refine_row(label: str, scene: str, config: hp.PlannerConfig, reference: dict
 
 
 def print_refine(rows: list[dict]) -> None:
-    print('\nPart 3: one plan, every member refined (refine="all"), PlannerConfig(parallel=...)')
+    print('\nPart 3: one plan, every member refined (refine="all"), on workers or Dask')
     header = (
-        f"{'scene':<6} {'parallel':<22} {'solves':>6} {'plan s':>8} {'swarm s':>8} "
+        f"{'scene':<6} {'where':<22} {'solves':>6} {'plan s':>8} {'swarm s':>8} "
         f"{'refine s':>8} {'s/solve':>8} {'speed-up':>8} {'same':>5}"
     )
     print(header)
@@ -235,11 +249,10 @@ def main() -> None:
 
             if large is not None:
                 base = hp.PlannerConfig(swarm=large, interval_bounds=paper.INTERVAL_BOUNDS)
-                swarm_rows = [swarm_row("None (serial)", base, None)]
+                swarm_rows = [swarm_row("None (serial)", base, None, None)]
                 reference = swarm_rows[0]["result"]
-                for label, parallel in ((f"{workers} processes", workers), ("dask client", client)):
-                    config = dataclasses.replace(base, parallel=parallel)
-                    swarm_rows.append(swarm_row(label, config, reference))
+                for label, on in ((f"{workers} processes", workers), ("dask client", client)):
+                    swarm_rows.append(swarm_row(label, base, on, reference))
                 print_swarm(swarm_rows, large)
 
             refine_rows = []
@@ -247,11 +260,10 @@ def main() -> None:
                 base = hp.PlannerConfig(
                     swarm=swarm, interval_bounds=paper.INTERVAL_BOUNDS, refine="all"
                 )
-                reference = refine_row("None (serial)", scene, base, None)
+                reference = refine_row("None (serial)", scene, base, None, None)
                 refine_rows.append(reference)
-                for label, parallel in ((f"{workers} processes", workers), ("dask client", client)):
-                    config = dataclasses.replace(base, parallel=parallel)
-                    refine_rows.append(refine_row(label, scene, config, reference))
+                for label, on in ((f"{workers} processes", workers), ("dask client", client)):
+                    refine_rows.append(refine_row(label, scene, base, on, reference))
             print_refine(refine_rows)
             rows.extend(refine_rows)
     if not all(r["same"] for r in rows):

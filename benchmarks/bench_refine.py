@@ -90,7 +90,7 @@ def obstacle_free(seeds: list[int], points: int, swarm: hp.SwarmConfig) -> None:
         f"  refinement of every member: median {median['all'][4]:.2f} s, worst "
         f"{hybrid[:, 4].max():.2f} s   (target <= 5 s)"
     )
-    members = [r for r in records if r.budget != "none"]
+    members = [r for r in records if r.kind is hp.SolveKind.MEMBER]
     accepted = [r for r in members if r.accepted]
     print(
         f"\nPer member ({len(members)} solves over {len(seeds)} seeds): accepted "
@@ -98,7 +98,7 @@ def obstacle_free(seeds: list[int], points: int, swarm: hp.SwarmConfig) -> None:
         f"median {statistics.median(r.iterations for r in members):.0f} Ipopt iterations, "
         f"rounds {dict(sorted(Counter(r.rounds for r in members).items()))}"
     )
-    kept = Counter(rejection_reason(r.message) for r in members if not r.accepted)
+    kept = Counter(rejection_reason(r) for r in members if not r.accepted)
     for reason, count in kept.most_common():
         print(f"  kept {count}: {reason}")
     if accepted:
@@ -125,7 +125,7 @@ def obstacles(scene: str, swarm: hp.SwarmConfig, members: tuple[str, ...]) -> No
             f"{f'{ok}/{n}':>10} {result.timings['swarm']:>8.2f} "
             f"{result.timings['refinement']:>9.2f}"
         )
-        kept = Counter(rejection_reason(r.message) for r in result.refinements if not r.accepted)
+        kept = Counter(rejection_reason(r) for r in result.refinements if not r.accepted)
         for reason, count in kept.most_common():
             print(f"{'':>12}kept {count}: {reason}")
 

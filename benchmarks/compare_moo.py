@@ -8,7 +8,7 @@ Every algorithm sees the same :class:`hybridplan.TrajectoryProblem` (same evalua
 hypervolume reference point) and the same evaluation budget: ``size * (iterations + 1)``
 (5,100 for 100 x 50), which is what our swarm spends. pymoo's ``CMOPSO`` is the
 competitive-mechanism MOPSO of Zhang et al. 2018, not the paper's algorithm despite the name.
-Front metrics are computed by the same code for every row (:mod:`hybridplan.pareto` on the
+Front metrics are computed by the same code for every row (:mod:`hybridplan.optimize.pareto` on the
 feasible members returned). Needs ``pip install ".[bench]"`` (pymoo). Prints medians and
 min-max over seeds; not a test.
 """
@@ -218,7 +218,7 @@ def run_ours(scene: str, seed: int, swarm: hp.SwarmConfig, refine: str) -> Run:
             f"{result.evaluations} evaluations"
         )
     front = result.front
-    solves = [r for r in result.refinements if r.budget != "none"]
+    solves = [r for r in result.refinements if r.kind is not hp.SolveKind.ANCHOR]
     return Run(
         wall=wall,
         optimizer=result.timings["swarm"],

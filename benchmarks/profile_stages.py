@@ -18,8 +18,10 @@ from collections.abc import Callable
 from contextlib import contextmanager
 
 import hybridplan as hp
-from hybridplan import cmopso, paper, planner, problem, refine
+from hybridplan import paper, planner
 from hybridplan.collision import CollisionChecker
+from hybridplan.optimize import cmopso, front, problem
+from hybridplan.optimize.refine import exchange, nlp
 
 
 class Profile:
@@ -70,11 +72,11 @@ def instrumented(profile: Profile):
         (cmopso, "grid_cells", "grid and leaders"),
         (cmopso, "select_leaders", "grid and leaders"),
         (cmopso, "hypervolume_2d", "history hypervolume"),
-        (refine.Refiner, "_limit_set", "refine: critical points"),
-        (refine.Refiner, "_distance_set", "refine: distance working set"),
-        (refine.Refiner, "_nlp", "refine: NLP build"),
-        (refine._Solver, "__call__", "refine: Ipopt solve"),
-        (planner, "fuzzy_select", "selection and metrics"),
+        (exchange.ExchangeLoop, "_limit_set", "refine: critical points"),
+        (exchange.ExchangeLoop, "_distance_set", "refine: distance working set"),
+        (nlp.EpsilonNLP, "build", "refine: NLP build"),
+        (nlp.RoundSolver, "__call__", "refine: Ipopt solve"),
+        (front, "fuzzy_select", "selection and metrics"),
     ]
     phases = [
         (planner.cmopso, "run", "swarm"),
