@@ -476,7 +476,7 @@ def run_many(
     The scenes run on the Dask cluster of ``scheduler`` if given, else on a local pool of
     ``workers`` processes (default: one per CPU, at most one per scene); with one worker they
     are planned in this process. Distributed over workers, a scenario's own
-    ``planner.parallel`` is set aside by :func:`hybridplan.plan_many` (the scenes already share
+    ``planner.workers`` is set aside by :func:`hybridplan.plan_many` (the scenes already share
     the workers); in this process it is kept.
     """
     start = time.perf_counter()

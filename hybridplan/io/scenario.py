@@ -74,7 +74,7 @@ class Scenario:
     limits : Limits
         SI; ``position`` is always set (the file's, else the robot's joint limits).
     obstacles : tuple
-        :mod:`hybridplan.geometry` shapes, metres, world frame at the robot base.
+        :mod:`hybridplan.collision.shapes`, metres, world frame at the robot base.
     config : PlannerConfig
     units : {"deg", "rad"}
         The unit the file used for joint angles (for writing results back in it).

@@ -262,7 +262,7 @@ def extrema(coeffs: np.ndarray, spans: np.ndarray) -> Extrema:
     Parameters
     ----------
     coeffs : (m, S, 6, dof)
-        Local Taylor coefficients per span (:func:`hybridplan.spline.build_batch`).
+        Local Taylor coefficients per span (:func:`hybridplan.trajectory.spline.build_batch`).
     spans : (m, S)
         Span lengths in seconds.
     """
@@ -315,7 +315,7 @@ def critical_points(coeffs: np.ndarray) -> list[np.ndarray]:
     Parameters
     ----------
     coeffs : (m, S, 6, dof)
-        Local Taylor coefficients per span (:func:`hybridplan.spline.build_batch`).
+        Local Taylor coefficients per span (:func:`hybridplan.trajectory.spline.build_batch`).
 
     Returns
     -------

@@ -9,8 +9,8 @@ interpolation conditions and velocity, acceleration and jerk at both ends.
 
 One definition of that construction, :func:`build`, is written against a tiny array backend, so the
 same code yields the numpy batch (a whole swarm at once, :class:`NumpyBatch`) and the CasADi
-expressions of ``h`` used by the refinement (:mod:`hybridplan.symbolic`). Its output is the local
-Taylor form of every knot span: on span ``s`` of length ``h_s`` and local coordinate
+expressions of ``h`` used by the refinement (:mod:`hybridplan.trajectory.symbolic`). Its output
+is the local Taylor form of every knot span: on span ``s`` of length ``h_s`` and local coordinate
 ``x = (t - t_s) / h_s`` in ``[0, 1]``, ``q(t) = sum_r b[s, r] x**r``; the ``r``-th time
 derivative is ``h_s**-r`` times the ``r``-th ``x`` derivative. Time is normalised by the duration
 (eq. 9) and every derivative row is scaled by its span length, so the boundary system stays well
@@ -135,7 +135,8 @@ def build(ops: Any, h: Any, via: Any, boundary: Any, mode: VirtualPoints) -> Con
 
     ``h`` are the decision intervals (backend array), ``via`` the ``(n, dof)`` via-points and
     ``boundary`` the ``(2, 3, dof)`` end conditions ([start, end] x [v, a, j]), both constants or
-    backend expressions. ``ops`` is :class:`NumpyBatch` or :class:`hybridplan.symbolic.CasadiOps`.
+    backend expressions. ``ops`` is :class:`NumpyBatch` or
+    :class:`hybridplan.trajectory.symbolic.CasadiOps`.
     """
     n = ops.rows(via)
     n_h = n_intervals(n, mode)

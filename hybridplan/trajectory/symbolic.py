@@ -1,9 +1,9 @@
 """The via-point spline as CasADi expressions of the intervals ``h``.
 
-:func:`hybridplan.spline.build` is the one definition of the spline; here it runs on CasADi SX
-instead of numpy, which gives exact derivatives of everything (control points, span polynomials,
-jerk integral) with respect to ``h`` for the Ipopt refinement, and a ``casadi.Function`` that can
-be mapped over a swarm.
+:func:`hybridplan.trajectory.spline.build` is the one definition of the spline; here it runs on
+CasADi SX instead of numpy, which gives exact derivatives of everything (control points, span
+polynomials, jerk integral) with respect to ``h`` for the Ipopt refinement, and a
+``casadi.Function`` that can be mapped over a swarm.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from .spline import N_COEFFS, build, n_intervals
 
 
 class CasadiOps:
-    """Array backend for :func:`hybridplan.spline.build` on CasADi SX.
+    """Array backend for :func:`hybridplan.trajectory.spline.build` on CasADi SX.
 
     Per-point values are ``(P, 1)`` columns, per-span matrices ``(S, dof)``.
     """
@@ -108,7 +108,7 @@ def spline_function(n_via: int, dof: int, mode: VirtualPoints = "free") -> ca.Fu
     Inputs: ``h`` ``(n_h, 1)`` s, ``via`` ``(n, dof)`` rad, ``boundary`` ``(6, dof)``: rows
     start v, a, j then end v, a, j (SI). Outputs: ``coeffs`` ``(6 * S, dof)`` with row
     ``order * S + span`` the local Taylor coefficient of that order on that span (as in
-    :func:`hybridplan.spline.build`), ``intervals`` ``(S, 1)`` s, ``duration`` (S1, s),
+    :func:`hybridplan.trajectory.spline.build`), ``intervals`` ``(S, 1)`` s, ``duration`` (S1, s),
     ``jerk_rms`` ``(1, dof)`` and ``jerk`` (S2, rad/s^3).
     """
     n_h = n_intervals(n_via, mode)
@@ -133,7 +133,7 @@ def evaluate_symbolic(
 ) -> dict[str, np.ndarray]:
     """Evaluate :func:`spline_function` numerically for a batch ``h`` ``(m, n_h)`` via ``map``.
 
-    Returns numpy arrays shaped like :func:`hybridplan.spline.build_batch`: ``coeffs``
+    Returns numpy arrays shaped like :func:`hybridplan.trajectory.spline.build_batch`: ``coeffs``
     ``(m, S, 6, dof)``, ``intervals`` ``(m, S)``, ``duration`` ``(m,)``, ``jerk_rms``
     ``(m, dof)``, ``jerk`` ``(m,)``.
     """
