@@ -15,11 +15,11 @@ import itertools
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import PAPER_SEED, PAPER_SWARM
 from scipy import optimize
 from scipy.integrate import simpson
 
 import hybridplan as hp
-from conftest import PAPER_SEED, PAPER_SWARM
 from hybridplan import paper
 from hybridplan.collision.gradients import DistanceCallback, pair_distance_gradient
 from hybridplan.collision.shapes import Cylinder
