@@ -20,7 +20,7 @@ def result() -> hp.PlanResult:
 
 
 def test_front_is_feasible_under_an_independent_dense_check(result):
-    assert result.success
+    assert result.success and result.status is hp.PlanStatus.OK
     assert len(result.front) > 5
     assert np.all(result.front.violation == 0)
     bands = [LIMITS.velocity, LIMITS.acceleration, LIMITS.jerk]
@@ -83,9 +83,58 @@ def test_midpoint_mode_plans_with_n_minus_one_variables():
 def test_impossible_limits_report_failure_with_the_least_violating_member():
     tight = hp.Limits(LIMITS.velocity * 0.01, LIMITS.acceleration, LIMITS.jerk, np.pi)
     r = hp.plan(VIA, limits=tight, config=SMALL)
-    assert not r.success
+    assert not r.success and r.status is hp.PlanStatus.INFEASIBLE  # limits, not obstacles
     assert "no feasible" in r.message
     assert r.front.violation[r.selected] == r.front.violation.min() > 0
+
+
+def test_the_result_keeps_its_inputs_and_rebuilds_any_member(result):
+    inputs = result.inputs
+    np.testing.assert_array_equal(inputs.via, VIA)
+    assert inputs.limits is LIMITS and not inputs.position_from_robot
+    assert inputs.robot_name == "puma560" and inputs.joint_names == hp.puma560().joint_names
+    assert inputs.obstacles == () and [b.name for b in inputs.links] == [
+        "shoulder",
+        "upper_arm",
+        "forearm",
+        "wrist",
+    ]
+    assert result.config is SMALL and result.seed == SMALL.seed
+    for i in (0, len(result.front) // 2, -1):
+        # An independent rebuild from the via-points and the member's intervals.
+        expected = hp.ViaPointSpline(VIA, result.front.intervals[i])
+        member = result.member(i)
+        t = np.linspace(0.0, expected.duration, 501)
+        for nu in range(4):
+            np.testing.assert_array_equal(member(t, nu), expected(t, nu))
+    np.testing.assert_array_equal(result.member(result.selected).coeffs, result.trajectory.coeffs)
+    again = result.evaluate()
+    np.testing.assert_array_equal(again.objectives, result.front.objectives)
+    np.testing.assert_array_equal(again.violation, result.front.violation)
+    np.testing.assert_array_equal(
+        result.evaluate([2, 0]).objectives, result.front.objectives[[2, 0]]
+    )
+    for bad in (len(result.front), -len(result.front) - 1, 1.5, True):
+        with pytest.raises(InvalidInput, match="member index"):
+            result.member(bad)
+
+
+def test_limits_without_position_record_the_robots():
+    no_position = hp.Limits(LIMITS.velocity, LIMITS.acceleration, LIMITS.jerk)
+    inside = np.deg2rad([[0, 0, 0, 0, 0, 0], [30, 20, -40, 10, 20, 30]])
+    tiny = hp.PlannerConfig(swarm=hp.SwarmConfig(size=8, iterations=2, repository=8))
+    r = hp.plan(inside, limits=no_position, config=tiny)
+    assert r.inputs.position_from_robot
+    np.testing.assert_array_equal(r.inputs.limits.position, hp.puma560().position_limits)
+    assert no_position.position is None  # the caller's limits are left as they were
+
+
+def test_obstacles_need_a_robot_that_carries_link_boxes():
+    bare = hp.puma560().with_links(())
+    sphere = hp.Sphere(0.05, [2.0, 2.0, 2.0])
+    with pytest.raises(InvalidInput, match=r"carries no link boxes.*with_links"):
+        hp.plan(VIA, [sphere], limits=LIMITS, robot=bare, config=SMALL)
+    assert hp.plan(VIA, limits=LIMITS, robot=bare, config=SMALL).success  # free space: fine
 
 
 def test_position_defaults_to_the_robot_joint_limits():

@@ -539,7 +539,7 @@ def test_unattainable_margin_gives_no_collision_free_trajectory():
     assert margin > 0.65
     config = hp.PlannerConfig(swarm=SMALL_SWARM, seed=2, margin=margin)
     result = hp.plan(VIA, [sphere], limits=LIMITS, config=config)
-    assert not result.success
+    assert not result.success and result.status is hp.PlanStatus.COLLIDING
     assert "no collision-free trajectory" in result.message
     assert np.all(result.front.violation >= 1.0)
     assert np.all(result.front.clearance <= margin)

@@ -178,6 +178,46 @@ def test_result_dict_is_strict_json_of_the_result(result):
     assert all(isinstance(v, str) for v in versions.values())  # all are dependencies
 
 
+def test_result_dict_carries_the_inputs_and_the_status():
+    via, limits = hybridplan.paper.via(), hybridplan.paper.limits()
+    far = [
+        hp.Sphere(0.1, [2.0, 2.0, 2.0]),
+        hp.Union([hp.Box([0.1, 0.2, 0.3], [3.0, 0.0, 0.0]), hp.Capsule(0.05, 0.4, [0, 3, 0])]),
+    ]
+    ends = hp.BoundaryConditions(end_velocity=[0.01] * 6)
+    result = hp.plan(via, far, limits=limits, config=TINY, boundary=ends)
+    data = json.loads(json.dumps(result_dict(result), allow_nan=False))
+    assert data["status"] == "ok" and data["success"] is True
+    inputs = data["inputs"]
+    assert inputs["units"] == {"angle": "rad", "length": "m", "time": "s"}
+    assert inputs["robot"] == "puma560" and inputs["joint_names"] == list(NAMES)
+    np.testing.assert_array_equal(inputs["via"], via)
+    for key in ("velocity", "acceleration", "jerk", "position"):
+        np.testing.assert_array_equal(inputs["limits"][key], getattr(limits, key))
+    assert inputs["limits"]["position_from_robot"] is False
+    assert inputs["boundary"]["end_velocity"] == [0.01] * 6
+    assert inputs["boundary"]["start_jerk"] == [0.0] * 6
+    sphere, union = inputs["obstacles"]
+    assert sphere == {"shape": "sphere", "radius": 0.1, "center": [2.0, 2.0, 2.0]}
+    assert union["shape"] == "union" and [p["shape"] for p in union["parts"]] == ["box", "capsule"]
+    assert union["parts"][0]["size"] == [0.1, 0.2, 0.3]
+    assert union["parts"][1]["length"] == 0.4 and union["parts"][1]["center"] == [0, 3, 0]
+    assert [b["name"] for b in inputs["links"]] == [b.name for b in hp.puma560().links]
+    wrist = hp.puma560().links[-1]
+    assert inputs["links"][-1]["joint"] == wrist.joint
+    np.testing.assert_array_equal(inputs["links"][-1]["placement"], wrist.placement)
+    # The recorded inputs plan the same front again.
+    again = hp.plan(
+        np.array(inputs["via"]),
+        [hp.Sphere(o["radius"], o["center"]) for o in inputs["obstacles"][:1]] + far[1:],
+        limits=hp.Limits(**{k: inputs["limits"][k] for k in ("velocity", "acceleration", "jerk")},
+                         position=np.array(inputs["limits"]["position"])),
+        config=TINY,
+        boundary=hp.BoundaryConditions(end_velocity=inputs["boundary"]["end_velocity"]),
+    )  # fmt: skip
+    np.testing.assert_array_equal(again.front.intervals, result.front.intervals)
+
+
 def test_result_dict_carries_the_refinements(refined):
     assert refined.refinements  # the plan refined its selected member
     data = result_dict(refined)

@@ -472,6 +472,9 @@ def test_refine_all_keeps_the_swarm_front_and_records_every_solve(hybrid, swarm)
             if added
             else tuple(set(hp.RefineReason) - {hp.RefineReason.ADDED})
         )
+        if not record.accepted:  # nothing changed: what is returned is where it started
+            np.testing.assert_array_equal(record.after, record.before)
+            assert record.violation_after == record.violation_before
     assert hybrid.timings["refinement"] > 0 and hybrid.timings["swarm"] > 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pinocchio as pin
@@ -10,7 +11,7 @@ import pytest
 from conftest import random_configurations
 
 from hybridplan.errors import InvalidInput
-from hybridplan.robot import Robot, puma560
+from hybridplan.robot import LinkBox, Robot, puma560, puma560_link_boxes
 
 # PUMA560 standard DH table (Corke), written out again here so the test does not share it.
 D = [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0]
@@ -193,3 +194,31 @@ def test_from_urdf_rejects_continuous_joint(tmp_path):
     path.write_text(URDF.replace('type="revolute"', 'type="continuous"'))
     with pytest.raises(InvalidInput, match="nq must equal nv"):
         Robot.from_urdf(path)
+
+
+def test_the_puma560_carries_its_link_boxes_and_with_links_copies(robot):
+    assert [b.name for b in robot.links] == [b.name for b in puma560_link_boxes()]
+    one = (LinkBox("tool", 5, [0.05, 0.05, 0.05]),)
+    other = robot.with_links(one)
+    assert other.links == one and len(robot.links) == 4  # the original keeps its own
+    q = np.deg2rad([10, 20, -30, 40, 50, 60])
+    np.testing.assert_array_equal(other.forward_kinematics(q), robot.forward_kinematics(q))
+    copy = pickle.loads(pickle.dumps(other))
+    assert [b.name for b in copy.links] == ["tool"] and copy.dof == robot.dof
+
+
+@pytest.mark.parametrize(
+    ("links", "pattern"),
+    [
+        ((LinkBox("far", 6, [0.1, 0.1, 0.1]),), r"links\[0\] must be a LinkBox on a joint in 0..5"),
+        (("box",), r"links\[0\] must be a LinkBox"),
+        (LinkBox("one", 0, [0.1, 0.1, 0.1]), r"links must be a sequence of LinkBox"),
+        (
+            (LinkBox("a", 0, [0.1, 0.1, 0.1]), LinkBox("a", 1, [0.1, 0.1, 0.1])),
+            r"links\[1\] repeats the name 'a'",
+        ),
+    ],
+)
+def test_bad_link_boxes_are_refused_with_the_offending_one(robot, links, pattern):
+    with pytest.raises(InvalidInput, match=pattern):
+        robot.with_links(links)

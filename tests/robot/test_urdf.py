@@ -79,6 +79,20 @@ def test_primitive_collision_elements_are_enclosed(tmp_path):
     assert np.all(boxes[2].half_extents <= 0.025 + 1e-9)
 
 
+def test_a_urdf_robot_carries_its_boxes_only_when_asked(tmp_path):
+    path = tmp_path / "prims.urdf"
+    path.write_text(URDF)
+    assert hp.Robot.from_urdf(path).links == ()  # kinematic only by default
+    robot = hp.Robot.from_urdf(path, collision=True)
+    expected = urdf_link_boxes(hp.Robot.from_urdf(path), path)
+    assert [b.name for b in robot.links] == [b.name for b in expected]
+    for box, other in zip(robot.links, expected):
+        np.testing.assert_array_equal(box.half_extents, other.half_extents)
+        np.testing.assert_array_equal(box.placement, other.placement)
+    with pytest.raises(InvalidInput, match="collision must be True or False"):
+        hp.Robot.from_urdf(path, collision="yes")
+
+
 def test_ur5_link_boxes_enclose_every_collision_mesh_vertex():
     robot = ur5()
     boxes = robot.links
