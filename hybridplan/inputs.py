@@ -99,7 +99,7 @@ class PlanInputs:
         virtual points, margin; a collision checker of ``config``'s resolution when there are
         obstacles)."""
         checker = None
-        if as_obstacles(self.obstacles):
+        if self.obstacles:  # every obstacle has at least one convex part
             checker = CollisionChecker(
                 self.robot,
                 self.obstacles,
