@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import coal
 import numpy as np
+import scipy.spatial
 
 from .._validation import as_float_array, as_rotation, homogeneous
 from ..errors import InvalidInput
@@ -220,15 +221,25 @@ class ConvexHull(_Convex):
                 f"span a 3-D volume, but the singular values of the centred points are "
                 f"{sv.tolist()} (smallest must exceed {_DEGENERATE_TOL:g} x largest)"
             )
+        _qhull(pts)  # a hull Qhull cannot build is refused here, not when distances are needed
         object.__setattr__(self, "points", pts)
 
     def coal_geometry(self) -> coal.ConvexBase:
-        """A new coal convex hull of the points, in world coordinates (pose is the identity)."""
+        """A new coal convex polytope of the points' hull, in world coordinates (pose is the
+        identity).
+
+        The hull is computed by Qhull through scipy, where a degenerate input raises, and coal
+        gets its vertices and triangles: coal's own hull construction crashes the process on
+        nearly flat points (five points 1 m across, one of them 1e-8 m off the plane)."""
+        hull = _qhull(self.points)
+        index = {int(v): i for i, v in enumerate(hull.vertices)}
         vertices = coal.StdVec_Vec3s()
-        for p in self.points:
-            vertices.append(p)
-        # keepTriangles=False: GJK needs only the vertices and their adjacency.
-        return coal.Convex.convexHull(vertices, False, "")
+        for v in hull.vertices:
+            vertices.append(self.points[v])
+        triangles = coal.StdVec_Triangle()
+        for a, b, c in hull.simplices:
+            triangles.append(coal.Triangle(index[int(a)], index[int(b)], index[int(c)]))
+        return coal.Convex(vertices, triangles)
 
     def pose(self) -> np.ndarray:
         """``(4, 4)`` identity: the coal hull is already in world coordinates."""
@@ -238,6 +249,17 @@ class ConvexHull(_Convex):
         """``(center (3,), radius)``: the centroid of the points and the farthest point."""
         c = self.points.mean(axis=0)
         return c, float(np.max(np.linalg.norm(self.points - c, axis=1)))
+
+
+def _qhull(points: np.ndarray) -> scipy.spatial.ConvexHull:
+    """Qhull's convex hull of ``points`` ``(k, 3)``, or :class:`InvalidInput` naming why not."""
+    try:
+        return scipy.spatial.ConvexHull(points)
+    except scipy.spatial.QhullError as exc:
+        reason = " ".join(str(exc).split())[:200]
+        raise InvalidInput(
+            f"ConvexHull.points are degenerate: Qhull cannot build their hull ({reason})"
+        ) from None
 
 
 ConvexObstacle = Sphere | Box | Cylinder | Capsule | ConvexHull

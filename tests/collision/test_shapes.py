@@ -4,12 +4,17 @@ sampled points, validation, and the PUMA560 link boxes against the robot's kinem
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import coal
 import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import random_configurations
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import optimize
 from scipy.spatial.transform import Rotation
 
 from hybridplan.collision.shapes import (
@@ -140,6 +145,64 @@ def test_hull_of_box_corners_matches_the_box():
     for _ in range(10):
         s = Sphere(0.05, c + rng.normal(size=3))
         assert coal_distance(hull, s) == pytest.approx(coal_distance(box, s), abs=1e-6)
+
+
+def hull_distance(points: np.ndarray, q: np.ndarray) -> float:
+    """Distance (m) from ``q`` to the convex hull of ``points``, independently of coal and
+    Qhull: the nearest convex combination by non-negative least squares, the weights' sum held
+    at 1 by a heavily weighted extra row."""
+    heavy = 1e4
+    A = np.vstack([points.T, heavy * np.ones(len(points))])
+    weights, _ = optimize.nnls(A, np.append(q, heavy))
+    return float(np.linalg.norm(points.T @ weights - q))
+
+
+FLAT_HULL = "[[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0.5, 0.5, 1e-8]]"
+
+
+def test_a_nearly_flat_hull_neither_kills_the_process_nor_lies():
+    # coal's own hull construction died with a segmentation fault on these points.
+    code = (
+        "import numpy as np, hybridplan as hp\n"
+        f"hull = hp.ConvexHull(np.array({FLAT_HULL}, float))\n"
+        "checker = hp.CollisionChecker(hp.puma560(), [hull])\n"
+        "print(checker.distances(np.zeros((1, 6))).distance[0])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, (done.returncode, done.stderr)
+    assert np.isfinite(float(done.stdout))
+    points = np.array(eval(FLAT_HULL), float)
+    probe = np.array([0.3, 0.6, 0.4])
+    d = coal_distance(ConvexHull(points), Sphere(0.01, probe)) + 0.01
+    assert d == pytest.approx(hull_distance(points, probe), abs=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(4, 12),
+    st.floats(-12.0, -1.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_thin_hulls_are_refused_or_measured_right(count, log_thickness, seed):
+    """Points on a 1 m plate, as thin as 1e-12 m: the hull is refused with InvalidInput, or its
+    distances agree with an independent computation; the process never dies."""
+    rng = np.random.default_rng(seed)
+    R = random_rotation(rng)
+    local = np.column_stack(
+        [rng.uniform(-0.5, 0.5, (count, 2)), rng.uniform(0, 10.0**log_thickness, count)]
+    )
+    points = local @ R.T + rng.normal(size=3)
+    try:
+        hull = ConvexHull(points)
+    except InvalidInput as error:
+        assert "degenerate" in str(error)
+        return
+    for probe in points.mean(axis=0) + rng.normal(size=(3, 3)):
+        radius = 1e-3
+        d = coal_distance(hull, Sphere(radius, probe)) + radius
+        expected = hull_distance(points, probe)
+        if expected > 2 * radius:  # clear of the hull: GJK's distance, not EPA's depth
+            assert d == pytest.approx(expected, abs=1e-6)
 
 
 # --- bounding spheres ------------------------------------------------------------------------
