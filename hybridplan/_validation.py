@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -31,7 +32,18 @@ def as_float_array(
     and what arrived.
     """
     try:
-        arr = np.array(value, dtype=float)
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(
+            f"{name} must be an array of numbers, got {type(value).__name__}: {exc}"
+        ) from None
+    # numpy would turn these into floats without a word: text parsed, booleans as 0 and 1,
+    # complex numbers stripped of their imaginary part.
+    kind = {"U": "text", "S": "text", "b": "booleans", "c": "complex numbers"}.get(raw.dtype.kind)
+    if kind is not None:
+        raise InvalidInput(f"{name} must be real numbers, got {kind}: {_short(value)}")
+    try:
+        arr = np.array(raw, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InvalidInput(
             f"{name} must be an array of numbers, got {type(value).__name__}: {exc}"
@@ -60,6 +72,87 @@ def as_float_array(
         )
     arr.setflags(write=False)
     return arr
+
+
+def _short(value: object, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_bool(name: str, value: object) -> bool:
+    """``value`` if it is ``True`` or ``False`` (not a truthy string or number), else
+    :class:`InvalidInput`."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InvalidInput(f"{name} must be True or False, got {_short(value)}")
+
+
+def check_int(name: str, value: object, low: int | None = None, high: int | None = None) -> int:
+    """``value`` as an ``int`` within ``[low, high]``, or :class:`InvalidInput` saying which
+    range was expected (booleans and integral floats are not integers here)."""
+    ok = False
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        number = int(value)
+        ok = (low is None or number >= low) and (high is None or number <= high)
+    if not ok:
+        if low is not None and high is not None:
+            what = f"an integer in {low}..{high}"
+        elif low is not None:
+            what = f"an integer >= {low}"
+        else:
+            what = "an integer"
+        raise InvalidInput(f"{name} must be {what}, got {_short(value)}")
+    return number
+
+
+def check_number(
+    name: str,
+    value: object,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    above: bool = False,
+    unit: str = "",
+) -> float:
+    """``value`` as a finite ``float`` with ``value >= low`` (``> low`` when ``above``) and
+    ``value <= high``, or :class:`InvalidInput` (booleans, text and NaN are refused)."""
+    number = math.nan
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    ):
+        number = float(value)
+    ok = math.isfinite(number)
+    if ok and low is not None:
+        ok = number > low if above else number >= low
+    if ok and high is not None:
+        ok = number <= high
+    if not ok:
+        parts = []
+        if low is not None:
+            parts.append(f"{'>' if above else '>='} {low:g}")
+        if high is not None:
+            parts.append(f"<= {high:g}")
+        what = "a finite number" + (f" {' and '.join(parts)}" if parts else "")
+        what += f" ({unit})" if unit else ""
+        raise InvalidInput(f"{name} must be {what}, got {_short(value)}")
+    return number
+
+
+def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
+    """``value`` if it is one of the strings ``choices``, else :class:`InvalidInput`."""
+    if isinstance(value, str) and value in choices:
+        return value
+    options = ", ".join(repr(c) for c in choices)
+    raise InvalidInput(f"{name} must be one of {options}, got {_short(value)}")
+
+
+def check_callable(name: str, value: object) -> None:
+    """:class:`InvalidInput` unless ``value`` is ``None`` or callable."""
+    if value is not None and not callable(value):
+        raise InvalidInput(
+            f"{name} must be a callable (or None), got {type(value).__name__}: {_short(value)}"
+        )
 
 
 def per_joint(name: str, value: object, dof: int | None, *, positive: bool = True) -> np.ndarray:

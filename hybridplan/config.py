@@ -11,7 +11,14 @@ from typing import Literal
 
 import numpy as np
 
-from ._validation import as_float_array, per_joint
+from ._validation import (
+    as_float_array,
+    check_bool,
+    check_choice,
+    check_int,
+    check_number,
+    per_joint,
+)
 from .errors import InvalidInput
 
 VirtualPoints = Literal["free", "midpoint"]
@@ -129,6 +136,25 @@ class BoundaryConditions:
         return out
 
 
+# What a run may ask for. The swarm's batches, and the dominance matrix of the repository
+# with the swarm and its time-scaled copies ((repository + 2 size)^2 entries), grow with these;
+# beyond them a run would exhaust the memory of an ordinary machine rather than answer.
+MAX_SWARM_SIZE = 5_000
+MAX_REPOSITORY = 2_000
+MAX_ITERATIONS = 100_000
+MAX_GRID_DIVISIONS = 1_000
+MAX_FILL_GAPS = 1_000
+MAX_ROUNDS = 1_000
+MAX_IPOPT_ITERATIONS = 100_000
+MAX_WORKERS = 1_024
+# numpy's generators take any non-negative integer; beyond 64 bits a seed is not a setting.
+MAX_SEED = 2**64 - 1
+# The certificate refines an interval until the arm moves less than this between its ends;
+# the work near the closest approach grows as the resolution shrinks (1e-9 m made a 10-particle
+# swarm's final certificate take minutes), and a tenth of a millimetre is finer than any link
+# box models its link.
+MIN_COLLISION_RESOLUTION = 1e-4
+
 # The sigmoid inertia of eq. (15): w(0) = 0.6 and w(max_iter) = 0.1.
 _SIGMOID_C1 = 2.0 * math.log(3.0)
 _SIGMOID_C2 = -math.log(2.0 / 3.0)
@@ -144,6 +170,10 @@ class SwarmConfig:
     ``time_scaling`` (not in the paper) also offers the repository each particle rescaled in time
     onto the boundary of its kinematic limits, which costs no evaluation and brings the front's
     fast end much closer to the true minimum time; ``False`` gives the paper's plain CMOPSO.
+
+    ``size`` is at most :data:`MAX_SWARM_SIZE` (5,000) and ``repository`` at most
+    :data:`MAX_REPOSITORY` (2,000): the dominance matrix of every iteration grows with the square
+    of their sum.
     """
 
     size: int = 100
@@ -161,16 +191,15 @@ class SwarmConfig:
     time_scaling: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.time_scaling, bool):
-            raise InvalidInput(
-                f"swarm.time_scaling must be True or False, got {self.time_scaling!r}"
-            )
-        for name in ("size", "repository", "iterations", "grid_divisions"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
-                raise InvalidInput(f"swarm.{name} must be a positive integer, got {value!r}")
-        if not 0.0 < self.mutation_rate <= 1.0:
-            raise InvalidInput(f"swarm.mutation_rate must be in (0, 1], got {self.mutation_rate}")
+        check_bool("swarm.time_scaling", self.time_scaling)
+        for name, high in (
+            ("size", MAX_SWARM_SIZE),
+            ("repository", MAX_REPOSITORY),
+            ("iterations", MAX_ITERATIONS),
+            ("grid_divisions", MAX_GRID_DIVISIONS),
+        ):
+            check_int(f"swarm.{name}", getattr(self, name), 1, high)
+        check_number("swarm.mutation_rate", self.mutation_rate, 0.0, 1.0, above=True)
         for name in (
             "grid_inflation",
             "leader_pressure",
@@ -178,9 +207,9 @@ class SwarmConfig:
             "cognitive",
             "social",
         ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise InvalidInput(f"swarm.{name} must be finite and >= 0, got {value}")
+            check_number(f"swarm.{name}", getattr(self, name), 0.0)
+        for name in ("inertia_c1", "inertia_c2"):
+            check_number(f"swarm.{name}", getattr(self, name))
 
     def inertia(self, iteration: int) -> float:
         """Eq. (15) with ``iteration`` counted from 0."""
@@ -226,19 +255,14 @@ class RefineConfig:
     tolerance: float = 1e-10
 
     def __post_init__(self) -> None:
-        if self.members not in ("all", "selected"):
-            raise InvalidInput(f"refine members must be 'all' or 'selected', got {self.members!r}")
-        if self.budget not in ("time", "jerk"):
-            raise InvalidInput(f"refine budget must be 'time' or 'jerk', got {self.budget!r}")
-        if not isinstance(self.anchors, bool):
-            raise InvalidInput(f"refine anchors must be True or False, got {self.anchors!r}")
-        for name in ("max_rounds", "max_iterations", "fill_gaps"):
-            value = getattr(self, name)
-            low = 0 if name == "fill_gaps" else 1
-            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < low:
-                raise InvalidInput(f"refine {name} must be an integer >= {low}, got {value!r}")
-        ok = isinstance(self.tolerance, (int, float)) and 0 < self.tolerance < 1
-        if not ok:
+        check_choice("refine members", self.members, ("all", "selected"))
+        check_choice("refine budget", self.budget, ("time", "jerk"))
+        check_bool("refine anchors", self.anchors)
+        check_int("refine fill_gaps", self.fill_gaps, 0, MAX_FILL_GAPS)
+        check_int("refine max_rounds", self.max_rounds, 1, MAX_ROUNDS)
+        check_int("refine max_iterations", self.max_iterations, 1, MAX_IPOPT_ITERATIONS)
+        check_number("refine tolerance", self.tolerance, 0.0, 1.0, above=True)
+        if self.tolerance == 1.0:
             raise InvalidInput(f"refine tolerance must be in (0, 1), got {self.tolerance!r}")
 
 
@@ -268,7 +292,8 @@ class PlannerConfig:
     ----------
     swarm : SwarmConfig
     seed : int
-        Seeds the one ``numpy.random.Generator`` every random draw comes from.
+        Seeds the one ``numpy.random.Generator`` every random draw comes from; ``0 <= seed <
+        2**64``.
     interval_bounds : (low, high)
         Bounds on every time interval (s), ``0 < low < high``.
     virtual_points : {"free", "midpoint"}
@@ -282,7 +307,8 @@ class PlannerConfig:
         Required certified clearance between the arm and every obstacle (m), default 0.
     collision_resolution : float
         Largest motion (m) of any point of the arm between two collision samples where the
-        certificate is still inconclusive; reported clearances are within half of it.
+        certificate is still inconclusive; reported clearances are within half of it. At least
+        :data:`MIN_COLLISION_RESOLUTION` (0.1 mm).
     self_collision : bool
         Also keep non-neighbouring link boxes apart (off by default, as in the paper). The
         clearance then certifies the obstacle distance and half of the self distance.
@@ -309,26 +335,26 @@ class PlannerConfig:
 
     def __post_init__(self) -> None:
         if self.workers is not None:
-            ok = isinstance(self.workers, (int, np.integer)) and not isinstance(self.workers, bool)
-            if not ok or self.workers < 1:
+            try:
+                check_int("workers", self.workers, 1, MAX_WORKERS)
+            except InvalidInput:
                 raise InvalidInput(
-                    f"workers must be None or a number of worker processes >= 1, got "
-                    f"{self.workers!r}"
-                )
-        for name in ("margin", "collision_resolution"):
-            value = getattr(self, name)
-            ok = isinstance(value, (int, float)) and math.isfinite(value) and value >= 0
-            if not ok or (name == "collision_resolution" and value == 0):
-                raise InvalidInput(f"{name} must be a finite distance in metres, got {value!r}")
+                    f"workers must be None or a number of worker processes >= 1 (at most "
+                    f"{MAX_WORKERS}), got {self.workers!r}"
+                ) from None
+        check_number("margin", self.margin, 0.0, unit="metres")
+        check_number(
+            "collision_resolution",
+            self.collision_resolution,
+            MIN_COLLISION_RESOLUTION,
+            unit="metres",
+        )
+        check_bool("self_collision", self.self_collision)
         if not isinstance(self.swarm, SwarmConfig):
             raise InvalidInput(f"swarm must be a SwarmConfig, got {type(self.swarm).__name__}")
-        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool):
-            raise InvalidInput(f"seed must be an integer, got {self.seed!r}")
+        check_int("seed", self.seed, 0, MAX_SEED)
         object.__setattr__(self, "interval_bounds", check_interval_bounds(self.interval_bounds))
-        if self.virtual_points not in ("free", "midpoint"):
-            raise InvalidInput(
-                f"virtual_points must be 'free' or 'midpoint', got {self.virtual_points!r}"
-            )
+        check_choice("virtual_points", self.virtual_points, ("free", "midpoint"))
         if not isinstance(self.refine, RefineConfig) and self.refine not in (
             "none",
             "selected",

@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from ._validation import check_callable
 from .config import BoundaryConditions, Limits, PlannerConfig
 from .errors import InvalidInput
 from .execution.workers import Workers, check_executor, workers
@@ -73,6 +74,8 @@ def plan(
     config = PlannerConfig() if config is None else config
     if not isinstance(config, PlannerConfig):
         raise InvalidInput(f"config must be a PlannerConfig, got {type(config).__name__}")
+    check_callable("callback", callback)
+    check_callable("refine_callback", refine_callback)
     run_on = _executor(config, executor)
     # PlanInputs checks and normalises what plan() accepts (array_like via, robot and boundary
     # None for the defaults, any obstacle sequence); its fields are typed as stored.

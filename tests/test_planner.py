@@ -158,6 +158,26 @@ def test_bad_via_points_are_rejected_with_a_clear_message(via, pattern):
         hp.plan(via, limits=LIMITS, config=SMALL)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "pattern"),
+    [
+        ({"robot": "puma560"}, r"robot must be a hybridplan\.Robot, got str"),
+        ({"callback": 1}, r"callback must be a callable \(or None\), got int"),
+        ({"refine_callback": "print"}, r"refine_callback must be a callable"),
+        ({"via": VIA + 1e-3j}, r"via must be real numbers, got complex numbers"),
+        ({"via": VIA > 0}, r"via must be real numbers, got booleans"),
+        ({"via": VIA.astype(str)}, r"via must be real numbers, got text"),
+        ({"limits": {"velocity": 1.0}}, r"limits must be a hybridplan\.Limits, got dict"),
+        ({"boundary": 0.0}, r"boundary must be a hybridplan\.BoundaryConditions, got float"),
+        ({"config": "fast"}, r"config must be a PlannerConfig, got str"),
+    ],
+)
+def test_wrong_arguments_are_refused_before_planning(kwargs, pattern):
+    arguments = {"via": VIA, "limits": LIMITS, "config": SMALL, **kwargs}
+    with pytest.raises(InvalidInput, match=pattern):
+        hp.plan(**arguments)
+
+
 def test_bad_limits_are_rejected():
     with pytest.raises(InvalidInput, match=r"limits.velocity.*strictly positive"):
         hp.Limits([1, 1, -1, 1, 1, 1], [1] * 6, [1] * 6)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import check_bool, check_number
+from ..config import MIN_COLLISION_RESOLUTION
 from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
 from . import certificate
@@ -83,10 +85,10 @@ class CollisionChecker:
         resolution: float = 0.02,
         self_collision: bool = False,
     ) -> None:
-        if not (np.isfinite(resolution) and resolution > 0):
-            raise InvalidInput(
-                f"resolution must be a positive distance in metres, got {resolution}"
-            )
+        resolution = check_number(
+            "resolution", resolution, MIN_COLLISION_RESOLUTION, unit="metres"
+        )
+        check_bool("self_collision", self_collision)
         if links is not None:
             robot = robot.with_links(links)  # checks every box against the robot
         if not robot.links:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from os import PathLike
 from typing import Any, cast
 
+from .._validation import check_callable
 from ..config import PlannerConfig
 from ..errors import InvalidInput
 from ..io.scenario import Scenario, load_scenario
@@ -138,6 +139,7 @@ def plan_many(
     if isinstance(tasks, (str, PathLike, Mapping)) or not isinstance(tasks, Sequence):
         raise InvalidInput(f"tasks must be a sequence of tasks, got {type(tasks).__name__}")
     names = [_task_name(i, task) for i, task in enumerate(tasks)]
+    check_callable("callback", callback)
     results: list[TaskResult | None] = [None] * len(tasks)
     if executor is None:
         for i, task in enumerate(tasks):

@@ -549,9 +549,9 @@ def test_unattainable_margin_gives_no_collision_free_trajectory():
 # --- invalid input -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("resolution", [0.0, -0.01, np.nan, np.inf])
+@pytest.mark.parametrize("resolution", [0.0, -0.01, np.nan, np.inf, 1e-9, "0.02", True])
 def test_checker_rejects_bad_resolution(resolution):
-    with pytest.raises(InvalidInput, match="resolution must be a positive distance"):
+    with pytest.raises(InvalidInput, match=r"resolution must be a finite number >= 0.0001"):
         col.CollisionChecker(ROBOT, [NEAR_PATH], LINKS, resolution=resolution)
 
 
@@ -582,14 +582,17 @@ def test_distances_reject_wrong_shapes():
         {"margin": -1.0},
         {"margin": np.nan},
         {"margin": np.inf},
+        {"margin": "0.01"},
         {"collision_resolution": 0.0},
         {"collision_resolution": -0.01},
         {"collision_resolution": np.nan},
+        {"collision_resolution": 1e-9},  # a 10-particle swarm took minutes to certify
+        {"collision_resolution": True},
     ],
 )
 def test_planner_config_rejects_bad_collision_settings(kwargs):
-    name = next(iter(kwargs))
-    with pytest.raises(InvalidInput, match=f"{name} must be a finite distance"):
+    name, value = next(iter(kwargs.items()))
+    with pytest.raises(InvalidInput, match=rf"{name} must be a finite number >= .*\(metres\), got"):
         hp.PlannerConfig(**kwargs)
 
 

@@ -303,7 +303,7 @@ _SHEARED = np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
         (lambda: Capsule(0.1, -1.0), r"Capsule\.length"),
         (lambda: Capsule(0.0, 1.0), r"Capsule\.radius"),
         (lambda: Capsule(0.1, 1.0, center=[np.nan, 0, 0]), r"Capsule\.center must be finite"),
-        (lambda: Capsule("a", 1.0), r"Capsule\.radius must be an array of numbers"),
+        (lambda: Capsule("a", 1.0), r"Capsule\.radius must be real numbers, got text: 'a'"),
         (lambda: ConvexHull(np.eye(3)), r"at least 4 points.*got 3"),
         (lambda: ConvexHull(np.zeros((5, 2))), r"ConvexHull\.points must have shape \(any, 3\)"),
         (lambda: ConvexHull([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]), "degenerate"),

@@ -335,7 +335,7 @@ BAD = {
     ),
     "swarm validation": (
         ("size = 100", "size = 0"),
-        r"bad\.toml: planner\.swarm: swarm\.size must be a positive integer, got 0",
+        r"bad\.toml: planner\.swarm: swarm\.size must be an integer in 1\.\.5000, got 0",
     ),
     "swarm type": (
         ("size = 100", "size = 100.0"),
