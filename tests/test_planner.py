@@ -178,6 +178,14 @@ def test_wrong_arguments_are_refused_before_planning(kwargs, pattern):
         hp.plan(**arguments)
 
 
+def test_a_swarm_batch_too_large_for_memory_is_refused_before_planning():
+    via = np.zeros((1000, 6))
+    via[:, 0] = np.linspace(0.0, 1.0, 1000)  # 1000 via-points: (1006 x 1006) per candidate
+    config = hp.PlannerConfig(swarm=hp.SwarmConfig(size=1000))
+    with pytest.raises(InvalidInput, match=r"swarm of 1000 candidates through 1000 via-points"):
+        hp.plan(via, limits=LIMITS, config=config)
+
+
 def test_bad_limits_are_rejected():
     with pytest.raises(InvalidInput, match=r"limits.velocity.*strictly positive"):
         hp.Limits([1, 1, -1, 1, 1, 1], [1] * 6, [1] * 6)

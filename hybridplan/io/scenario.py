@@ -13,6 +13,7 @@ every error is a :class:`ScenarioError` naming the file, the key path and what w
 from __future__ import annotations
 
 import math
+import stat
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -31,6 +32,8 @@ from .reader import KeyReader, ScenarioError, describe
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario"]
 
 UNITS = ("deg", "rad")
+# The most a scenario file may hold: a dense path of 100,000 six-joint via-points fits.
+MAX_SCENARIO_BYTES = 16 * 2**20
 # Built-in models, each carrying the boxes enclosing its moving links.
 MODELS = {"puma560": puma560, "ur5": ur5}
 REFINE_MODES = ("none", "selected", "all")
@@ -115,16 +118,38 @@ def load_scenario(path: str | PathLike[str]) -> Scenario:
     Raises
     ------
     ScenarioError
-        If the file is not valid TOML or not a valid scenario.
+        If the file is not a regular file of at most :data:`MAX_SCENARIO_BYTES`, not UTF-8, not
+        valid TOML or not a valid scenario.
     OSError
         If the file cannot be read.
     """
     source = Path(path)
+    # A device or a pipe (/dev/zero) would be read without end: regular files only, and no
+    # more of them than a scenario can sensibly hold.
+    if not stat.S_ISREG(source.stat().st_mode):
+        raise ScenarioError(f"{source}: not a regular file (a scenario is a TOML text file)")
     with source.open("rb") as f:
-        try:
-            data = tomllib.load(f)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+        raw = f.read(MAX_SCENARIO_BYTES + 1)
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            f"{source}: larger than {MAX_SCENARIO_BYTES // 2**20} MiB, the most a scenario file "
+            "may hold"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{source}: not UTF-8 text (byte {raw[exc.start]:#04x} at offset {exc.start}); TOML "
+            "files are UTF-8"
+        ) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(
+            f"{source}: invalid TOML: arrays or tables nested too deeply to read"
+        ) from None
     return parse_scenario(data, source)
 
 

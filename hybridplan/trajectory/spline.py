@@ -287,6 +287,14 @@ class NumpyBatch:
         self.m = m
 
 
+def batch_bytes(m: int, n_via: int) -> int:
+    """About the peak memory (bytes) of :func:`build_batch` for ``m`` candidates through
+    ``n_via`` via-points: the dense ``(m, N, N)`` boundary systems with ``N = n_via + 6``, once
+    more for the solve's factorisation (measured 1.2-1.4 times the systems for 100-300 points)."""
+    n_ctrl = n_via + N_COEFFS
+    return int(1.5 * m * n_ctrl * n_ctrl * 8)
+
+
 def build_batch(
     h: np.ndarray, via: np.ndarray, boundary: np.ndarray, mode: VirtualPoints
 ) -> Construction:

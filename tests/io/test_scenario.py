@@ -15,7 +15,13 @@ from conftest import DOCS, SCENARIOS
 
 import hybridplan as hp
 from hybridplan import paper
-from hybridplan.io.scenario import ScenarioError, load_scenario, parse_scenario, rpy_matrix
+from hybridplan.io.scenario import (
+    MAX_SCENARIO_BYTES,
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+    rpy_matrix,
+)
 from hybridplan.robot import puma560_link_boxes
 
 PAPER = SCENARIOS / "paper.toml"
@@ -457,3 +463,35 @@ def test_the_documented_example_file_parses():
     assert s.name == "cell" and len(s.obstacles) == 3 and len(s.robot.links) == 1
     np.testing.assert_allclose(s.obstacles[1].rotation, rpy_matrix((0, 0, 0.5)))
     assert s.config.refine == "selected" and s.config.margin == 0.01
+
+
+# --- files that cannot be read as a scenario ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("content", "pattern"),
+    [
+        (b'[scenario]\nname = "caf\xe9"\n', r"not UTF-8 text \(byte 0xe9 at offset 22\)"),
+        (b"a = " + b"[" * 3000 + b"]" * 3000 + b"\n", r"nested too deeply"),
+        (b"a = " + b"{b = " * 3000 + b"1" + b"}" * 3000 + b"\n", r"nested too deeply"),
+        (b"\x00\x01\x02", r"invalid TOML"),
+    ],
+)
+def test_unreadable_files_are_scenario_errors_naming_the_file(tmp_path, content, pattern):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    with pytest.raises(ScenarioError, match=rf"^{re.escape(str(path))}: .*{pattern}"):
+        load_scenario(path)
+
+
+def test_only_regular_files_of_bounded_size_are_read(tmp_path):
+    if Path("/dev/zero").exists():  # a device: read without end before this check
+        with pytest.raises(ScenarioError, match=r"/dev/zero: not a regular file"):
+            load_scenario("/dev/zero")
+    with pytest.raises(ScenarioError, match="not a regular file"):
+        load_scenario(tmp_path)  # a folder
+    big = tmp_path / "big.toml"
+    with big.open("wb") as f:
+        f.write(b"# " + b"x" * (MAX_SCENARIO_BYTES - 1) + b"\n")
+    with pytest.raises(ScenarioError, match=r"big\.toml: larger than 16 MiB"):
+        load_scenario(big)
