@@ -14,7 +14,7 @@ clearance) -> :mod:`.optimize` (problem, swarm, Pareto tools, refinement) -> :mo
 from . import paper
 from .collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sphere, Union
 from .config import BoundaryConditions, Limits, PlannerConfig, RefineConfig, SwarmConfig
-from .errors import HybridplanError, InvalidInput, NotSupportedYet, PlanningFailed
+from .errors import HybridplanError, InvalidInput, NotSupportedYet, OutputFailed, PlanningFailed
 from .execution.many import TaskResult, plan_many
 from .inputs import PlanInputs
 from .io import Scenario, ScenarioError, load_scenario, parse_scenario
@@ -53,6 +53,7 @@ __all__ = [
     "Limits",
     "Metrics",
     "NotSupportedYet",
+    "OutputFailed",
     "PlanInputs",
     "PlanResult",
     "PlanStatus",

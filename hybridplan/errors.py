@@ -24,3 +24,8 @@ class NotSupportedYet(HybridplanError, NotImplementedError):
 
 class PlanningFailed(HybridplanError, RuntimeError):
     """A stage could not produce a result (for example a singular boundary system)."""
+
+
+class OutputFailed(HybridplanError, RuntimeError):
+    """The outputs of a run could not be written (a full disk, a folder that went away); the
+    files of an earlier run in the same folder are left as they were."""

@@ -18,6 +18,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -635,14 +636,15 @@ def test_scheduler_without_distributed_exits_2(batch, tmp_path, monkeypatch):
     assert run.stdout == "" and not run.out.exists()
 
 
-def test_unreachable_scheduler_exits_2(batch, tmp_path):
+def test_unreachable_scheduler_exits_2_within_the_connect_timeout(batch, tmp_path):
     pytest.importorskip("distributed")
-    import dask
-
     address = "tcp://127.0.0.1:1"  # nothing listens on port 1
-    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
-        run = run_main(*plan_many_args([batch["paper"]], tmp_path / "out", "--scheduler", address))
+    extra = ("--scheduler", address, "--connect-timeout", "0.5")
+    start = time.perf_counter()
+    run = run_main(*plan_many_args([batch["paper"]], tmp_path / "out", *extra))
+    assert time.perf_counter() - start < 20  # not Dask's own 30 s
     assert run.code == 2
     reason = one_line_reason(run)
     assert reason.startswith(f"hybridplan: --scheduler {address}: ") and "connect" in reason
+    assert "within 0.5 s (--connect-timeout)" in reason
     assert not run.out.exists()

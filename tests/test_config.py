@@ -89,7 +89,10 @@ def wrong_values(name: str, kind: str, low: object, high: object):
 @st.composite
 def bad_settings(draw):
     cls, name, kind, low, high = draw(st.sampled_from(SETTINGS))
-    return cls, name, draw(wrong_values(name, kind, low, high))
+    values = wrong_values(name, kind, low, high)
+    if name == "workers":  # None is its default: this process
+        values = values.filter(lambda v: v is not None)
+    return cls, name, draw(values)
 
 
 @settings(max_examples=300, deadline=None)

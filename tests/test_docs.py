@@ -51,9 +51,9 @@ def test_shell_commands_name_real_options_and_files(words):
     """The documented command lines parse (the CLI's own parser) and name files that exist;
     running them end to end is tests/test_cli.py's and tests/test_examples.py's job."""
     if words[0] == "hybridplan":
-        from hybridplan.cli import _parser
+        from hybridplan.cli import parser
 
-        args = _parser().parse_args(words[1:])
+        args = parser().parse_args(words[1:])
         if args.command == "plan":
             assert (ROOT / args.scene).is_file(), args.scene
         if args.command == "plan-many":

@@ -85,9 +85,7 @@ class CollisionChecker:
         resolution: float = 0.02,
         self_collision: bool = False,
     ) -> None:
-        resolution = check_number(
-            "resolution", resolution, MIN_COLLISION_RESOLUTION, unit="metres"
-        )
+        resolution = check_number("resolution", resolution, MIN_COLLISION_RESOLUTION, unit="metres")
         check_bool("self_collision", self_collision)
         if links is not None:
             robot = robot.with_links(links)  # checks every box against the robot

@@ -11,8 +11,8 @@ from collections.abc import Sequence
 import coal
 import numpy as np
 
-from ..errors import PlanningFailed
 from ..robot import LinkBox
+from .depth import AGREE, penetration
 from .shapes import ConvexObstacle
 
 
@@ -56,6 +56,8 @@ class NarrowPhase:
         self_pairs: Sequence[tuple[int, int]],
     ) -> None:
         self.link_names = [b.name for b in links]
+        self._half = [b.half_extents for b in links]
+        self._parts = list(parts)
         self.n_links, self.n_parts = len(links), len(parts)
         self.self_pairs = list(self_pairs)
         self._obs_tf = [coal_transform(p.pose()) for p in parts]
@@ -141,17 +143,27 @@ class NarrowPhase:
         self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Distance, witness points on the link and the obstacle, and the normal of one pair,
-        from a precise GJK solve."""
+        from a precise GJK solve.
+
+        A penetration depth from EPA is checked against the overlaps of the two shapes along
+        EPA's normal and many other directions, each of which bounds the depth from above
+        (:func:`.depth.penetration`): where EPA disagrees with the least of them, or fails, that
+        least overlap is the depth."""
+        rot, centre = frames[0][i, b], frames[1][i, b]
+        pose = coal.Transform3s(rot, centre)
         res = coal.DistanceResult()
-        pose = coal.Transform3s(frames[0][i, b], frames[1][i, b])
         d = self._pairs[b][o](pose, self._obs_tf[o], _PRECISE, res)
         if not abs(d) < _IMPLAUSIBLE:
             # A failed solve (coal reports -DBL_MAX): the default tolerances instead.
             res.clear()
             d = self._pairs[b][o](pose, self._obs_tf[o], coal.DistanceRequest(), res)
-            if not abs(d) < _IMPLAUSIBLE:
-                raise PlanningFailed(
-                    f"coal failed on link {self.link_names[b]!r} and obstacle part {o} "
-                    f"(distance {d})"
-                )
-        return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
+        if 0.0 <= d < _IMPLAUSIBLE:  # apart: GJK's distance
+            return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
+        guesses = [np.asarray(res.normal, dtype=float)] if abs(d) < _IMPLAUSIBLE else []
+        depth, deep_link, deep_part, normal = penetration(
+            rot, centre, self._half[b], self._parts[o], guesses
+        )
+        if guesses and abs(-d - depth) <= AGREE * max(1.0, depth):
+            # EPA agrees with the least overlap of the shapes: its contact features stand.
+            return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
+        return -depth, deep_link, deep_part, normal

@@ -78,6 +78,11 @@ class Sphere(_Convex):
         """``(4, 4)`` world transform of the local frame (a pure translation)."""
         return homogeneous(np.eye(3), self.center)
 
+    def support(self, u: np.ndarray) -> np.ndarray:
+        """The farthest points ``(k, 3)`` of the shape along directions ``u`` ``(k, 3)``."""
+        length = np.linalg.norm(u, axis=1, keepdims=True)
+        return self.center + self.radius * u / np.maximum(length, 1e-300)
+
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """``(center (3,), radius)``: the sphere itself."""
         return self.center.copy(), self.radius
@@ -114,6 +119,11 @@ class Box(_Convex):
         """``(4, 4)`` world transform of the local frame."""
         assert self.rotation is not None  # __post_init__ stores the identity for None
         return homogeneous(self.rotation, self.center)
+
+    def support(self, u: np.ndarray) -> np.ndarray:
+        """The farthest points ``(k, 3)`` of the shape along directions ``u`` ``(k, 3)``."""
+        assert self.rotation is not None  # __post_init__ stores the identity for None
+        return box_support(self.rotation, self.center, 0.5 * self.size, u)
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """``(center (3,), radius)``: the centre and the half diagonal."""
@@ -160,6 +170,20 @@ class Cylinder(_Axial):
         """A new coal cylinder along the local z axis."""
         return coal.Cylinder(self.radius, self.length)
 
+    def support(self, u: np.ndarray) -> np.ndarray:
+        """The farthest points ``(k, 3)`` of the shape along directions ``u`` ``(k, 3)``."""
+        assert self.rotation is not None  # __post_init__ stores the identity for None
+        local = u @ self.rotation  # R^T u, row by row
+        rho = np.hypot(local[:, 0], local[:, 1])
+        # Along the axis any rim point is as far: take the cap's centre, never a direction
+        # made of rounding noise.
+        flat = rho <= 1e-12 * np.linalg.norm(local, axis=1)
+        scale = np.where(flat, 0.0, self.radius / np.where(flat, 1.0, rho))
+        point = np.column_stack(
+            [local[:, 0] * scale, local[:, 1] * scale, np.sign(local[:, 2]) * self.length / 2]
+        )
+        return self.center + point @ self.rotation.T
+
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """``(center (3,), radius)`` with radius ``sqrt(r**2 + (length/2)**2)``."""
         return self.center.copy(), float(np.hypot(self.radius, self.length / 2))
@@ -183,6 +207,14 @@ class Capsule(_Axial):
     def coal_geometry(self) -> coal.Capsule:
         """A new coal capsule along the local z axis."""
         return coal.Capsule(self.radius, self.length)
+
+    def support(self, u: np.ndarray) -> np.ndarray:
+        """The farthest points ``(k, 3)`` of the shape along directions ``u`` ``(k, 3)``."""
+        assert self.rotation is not None  # __post_init__ stores the identity for None
+        axis = self.rotation[:, 2]
+        end = np.sign(u @ axis)[:, None] * (self.length / 2) * axis
+        length = np.linalg.norm(u, axis=1, keepdims=True)
+        return self.center + end + self.radius * u / np.maximum(length, 1e-300)
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """``(center (3,), radius)`` with radius ``length/2 + r`` (exact)."""
@@ -245,10 +277,20 @@ class ConvexHull(_Convex):
         """``(4, 4)`` identity: the coal hull is already in world coordinates."""
         return np.eye(4)
 
+    def support(self, u: np.ndarray) -> np.ndarray:
+        """The farthest points ``(k, 3)`` of the shape along directions ``u`` ``(k, 3)``."""
+        return self.points[np.argmax(u @ self.points.T, axis=1)]
+
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """``(center (3,), radius)``: the centroid of the points and the farthest point."""
         c = self.points.mean(axis=0)
         return c, float(np.max(np.linalg.norm(self.points - c, axis=1)))
+
+
+def box_support(R: np.ndarray, c: np.ndarray, half: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The farthest points ``(k, 3)`` along directions ``u`` ``(k, 3)`` of the box of half
+    extents ``half`` ``(3,)`` centred at ``c`` with axes the columns of ``R``."""
+    return c + (np.sign(u @ R) * half) @ R.T
 
 
 def _qhull(points: np.ndarray) -> scipy.spatial.ConvexHull:

@@ -23,7 +23,7 @@ from ..errors import InvalidInput
 from ..io.scenario import Scenario, load_scenario
 from ..planner import plan
 from ..result import PlanResult
-from .workers import check_executor, resolve_executor
+from .workers import check_executor, release, resolve_executor
 
 
 @dataclass(frozen=True)
@@ -149,6 +149,7 @@ def plan_many(
         return cast(list[TaskResult], results)  # every slot was filled above
     check_executor(executor)
     pool, _, owned = resolve_executor(executor)
+    interrupted = False
     try:
         futures = {pool.submit(run_task, names[i], task, True): i for i, task in enumerate(tasks)}
         for future in as_completed(futures):
@@ -160,8 +161,10 @@ def plan_many(
             results[i] = found
             if callback is not None:
                 callback(i, found)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        if owned:
-            pool.shutdown(wait=True, cancel_futures=True)
+        release(pool, owned, interrupted)
     # as_completed has yielded every future (or raised): each slot holds its task's result.
     return cast(list[TaskResult], results)

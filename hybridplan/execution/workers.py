@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+import signal
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
@@ -82,7 +83,26 @@ def resolve_executor(executor: object) -> tuple[Executor, int, bool]:
         count = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
         return executor, int(count), False
     assert isinstance(executor, (int, np.integer))  # check_executor lets only a count through
-    return ProcessPoolExecutor(int(executor)), int(executor), True
+    pool = ProcessPoolExecutor(int(executor), initializer=_ignore_interrupts)
+    return pool, int(executor), True
+
+
+def _ignore_interrupts() -> None:
+    """Ctrl-C goes to every process of the terminal's group: the caller stops the run (and
+    this pool), its workers must not each die with a traceback of their own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def release(pool: Executor, owned: bool, interrupted: bool) -> None:
+    """Shut down a pool :func:`resolve_executor` started (``owned``); after an interrupt its
+    worker processes are stopped at once rather than waited for."""
+    if not owned:
+        return
+    if interrupted and isinstance(pool, ProcessPoolExecutor):
+        # No public way to stop a busy pool before Python 3.14's terminate_workers.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask_threads(client: _DaskClient) -> int:
@@ -198,8 +218,11 @@ def workers(problem: TrajectoryProblem, executor: object) -> Iterator[Workers | 
         yield None
         return
     pool, count, owned = resolve_executor(executor)
+    interrupted = False
     try:
         yield Workers(problem, pool, count)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        if owned:
-            pool.shutdown(wait=True, cancel_futures=True)
+        release(pool, owned, interrupted)

@@ -27,13 +27,15 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_int
 from ..collision.shapes import Obstacle, Union
 from ..errors import InvalidInput
 from ..inputs import PlanInputs
 from ..result import PlanResult
-from ..trajectory.spline import ViaPointSpline
+from ..trajectory.spline import ViaPointSpline, sample_count
 
 __all__ = [
+    "MAX_CSV_ROWS",
     "inputs_dict",
     "joint_trajectory",
     "result_dict",
@@ -44,6 +46,8 @@ __all__ = [
 ]
 
 _NS_PER_S = 1_000_000_000
+# samples_table's default bound: a million rows of a six-joint arm are about 250 MB of CSV.
+MAX_CSV_ROWS = 1_000_000
 _UNITS = ("rad", "deg")
 _PREFIXES = ("q", "qd", "qdd", "qddd")  # derivative orders 0..3 in the table's column names
 _UNIT_NAMES = {
@@ -145,6 +149,7 @@ def samples_table(
     rate_hz: float = 1000.0,
     units: str = "rad",
     joint_names: Sequence[str] | None = None,
+    max_rows: int = MAX_CSV_ROWS,
 ) -> tuple[list[str], np.ndarray]:
     """Time and the first four derivatives on a uniform grid, one row per sample.
 
@@ -158,6 +163,8 @@ def samples_table(
         Angles of all four derivative orders in radians or degrees; time stays in seconds.
     joint_names : sequence of dof str, optional
         Column suffixes; ``joint1 .. joint<dof>`` by default.
+    max_rows : int
+        The most rows the table may have (:class:`InvalidInput` beyond, before sampling).
 
     Returns
     -------
@@ -169,7 +176,14 @@ def samples_table(
     if units not in _UNITS:
         raise InvalidInput(f"units must be one of {_UNITS}, got {units!r}")
     names = _names(joint_names, trajectory.dof)
-    samples = trajectory.sample(1.0 / rate_hz)
+    max_rows = check_int("max_rows", max_rows, 1)
+    rows = sample_count(trajectory.duration, 1.0 / rate_hz)
+    if rows > max_rows:
+        raise InvalidInput(
+            f"{rate_hz:g} Hz over {trajectory.duration:.6g} s gives {rows:,} rows, more than "
+            f"max_rows = {max_rows:,}"
+        )
+    samples = trajectory.sample(1.0 / rate_hz, max_samples=rows)
     blocks = [samples.position, samples.velocity, samples.acceleration, samples.jerk]
     if units == "deg":
         blocks = [np.rad2deg(b) for b in blocks]
@@ -183,13 +197,14 @@ def write_csv(
     rate_hz: float = 1000.0,
     units: str = "rad",
     joint_names: Sequence[str] | None = None,
+    max_rows: int = MAX_CSV_ROWS,
 ) -> Path:
     """Write :func:`samples_table` as CSV and return the path.
 
     The header line notes every column's unit (``t [s]``, ``q_joint1 [deg]``,
     ``qd_joint1 [deg/s]``, ...); values are written with ``repr`` so they read back bit for bit.
     """
-    header, rows = samples_table(trajectory, rate_hz, units, joint_names)
+    header, rows = samples_table(trajectory, rate_hz, units, joint_names, max_rows)
     dof = trajectory.dof
     unit_of = ["s"] + [u for u in _UNIT_NAMES[units] for _ in range(dof)]
     path = Path(path)

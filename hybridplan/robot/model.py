@@ -17,6 +17,7 @@ import pinocchio as pin
 
 from .._validation import as_float_array
 from ..errors import InvalidInput
+from ._native import native_stderr, quoted
 from .links import LinkBox
 
 __all__ = ["Robot"]
@@ -60,6 +61,11 @@ class Robot:
             raise InvalidInput(f"model must be a pinocchio.Model, got {type(model).__name__}")
         if not isinstance(name, str) or not name:
             raise InvalidInput(f"name must be a non-empty string, got {name!r}")
+        if model.nq == 0:
+            raise InvalidInput(
+                f"robot {name}: the model has no joints (a trajectory needs at least one moving "
+                "joint)"
+            )
         if model.nq != model.nv:
             raise InvalidInput(
                 f"robot {name}: only revolute/prismatic 1-DoF joints are supported, so nq must "
@@ -169,10 +175,17 @@ class Robot:
         """
         if not isinstance(collision, bool):
             raise InvalidInput(f"collision must be True or False, got {collision!r}")
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise InvalidInput(f"could not load URDF {str(path)!r}: {exc}") from None
+        error: Exception | None = None
+        with native_stderr() as said:
+            try:
+                model = pin.buildModelFromUrdf(str(path))
+            except (RuntimeError, ValueError) as exc:
+                error = exc
+        if error is not None:
+            reason = " ".join(str(error).split())
+            raise InvalidInput(
+                f"could not load URDF {str(path)!r}: {reason}{quoted(said, 'urdfdom')}"
+            ) from None
         robot = cls(model, name if name is not None else (model.name or "robot"), link_frames)
         if not collision:
             return robot

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInput
+from ._native import native_stderr, quoted
 from .links import LinkBox
 from .model import Robot
 
@@ -81,16 +82,22 @@ def urdf_link_boxes(
     ``robot`` must be the URDF's own kinematic model (:meth:`Robot.from_urdf`);
     ``package_dirs`` resolve ``package://`` mesh URIs.
     """
-    try:
-        geometry = pin.buildGeomFromUrdf(
-            robot.model,
-            str(path),
-            pin.GeometryType.COLLISION,
-            package_dirs=[str(d) for d in package_dirs],
-        )
-    except (RuntimeError, ValueError) as exc:
+    error: Exception | None = None
+    with native_stderr() as said:
+        try:
+            geometry = pin.buildGeomFromUrdf(
+                robot.model,
+                str(path),
+                pin.GeometryType.COLLISION,
+                package_dirs=[str(d) for d in package_dirs],
+            )
+        except (RuntimeError, ValueError) as exc:
+            error = exc
+    if error is not None:
+        reason = " ".join(str(error).split())
         raise InvalidInput(
-            f"could not load the collision geometry of {str(path)!r}: {exc}"
+            f"could not load the collision geometry of {str(path)!r}: {reason}"
+            f"{quoted(said, 'assimp')}"
         ) from None
     boxes = []
     for element in geometry.geometryObjects:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import BSpline
 
-from .._validation import as_float_array
+from .._validation import as_float_array, check_number
 from ..config import BoundaryConditions, VirtualPoints
 from ..errors import InvalidInput
 
@@ -305,6 +305,17 @@ def build_batch(
     return out
 
 
+# ViaPointSpline.sample's default bound: ten million samples of a six-joint arm are 2 GB.
+MAX_SAMPLES = 10_000_000
+
+
+def sample_count(duration: float, dt: float) -> int:
+    """How many samples :meth:`ViaPointSpline.sample` takes of ``duration`` s every ``dt`` s
+    (the end time included), computed without taking them."""
+    count = math.floor(duration / dt + 1e-9)
+    return count + 1 + (duration - count * dt > 1e-9 * max(1.0, duration))
+
+
 @dataclass(frozen=True)
 class TrajectorySamples:
     """A trajectory sampled on a uniform grid: ``t`` ``(k,)`` s, the rest ``(k, dof)`` SI."""
@@ -384,10 +395,17 @@ class ViaPointSpline:
             )
         return self._bspline(t_arr, nu)
 
-    def sample(self, dt: float) -> TrajectorySamples:
-        """Samples every ``dt`` seconds from 0, the end time always included."""
-        if not (np.isfinite(dt) and dt > 0):
-            raise InvalidInput(f"dt must be a positive number of seconds, got {dt}")
+    def sample(self, dt: float, max_samples: int = MAX_SAMPLES) -> TrajectorySamples:
+        """Samples every ``dt`` seconds from 0, the end time always included; at most
+        ``max_samples`` of them (:class:`InvalidInput` beyond: each takes ``4 * dof + 1``
+        floats)."""
+        dt = check_number("dt", dt, 0.0, above=True, unit="seconds")
+        needed = sample_count(self.duration, dt)
+        if needed > max_samples:
+            raise InvalidInput(
+                f"sampling {self.duration:.6g} s every {dt:.6g} s gives {needed:,} samples, more "
+                f"than max_samples = {max_samples:,}"
+            )
         count = int(math.floor(self.duration / dt + 1e-9))
         t = np.arange(count + 1) * dt
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
