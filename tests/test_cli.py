@@ -16,6 +16,7 @@ import json
 import math
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -28,8 +29,9 @@ from conftest import SCENARIOS
 
 import hybridplan as hp
 from hybridplan import paper
-from hybridplan.cli import folder_names, main
+from hybridplan.cli import folder_names, main, single
 from hybridplan.execution import many
+from hybridplan.io import export
 from hybridplan.io.scenario import load_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -648,3 +650,182 @@ def test_unreachable_scheduler_exits_2_within_the_connect_timeout(batch, tmp_pat
     assert reason.startswith(f"hybridplan: --scheduler {address}: ") and "connect" in reason
     assert "within 0.5 s (--connect-timeout)" in reason
     assert not run.out.exists()
+
+
+# --- outputs complete or absent, the folder checked first ---------------------------------------
+
+
+def plain_run(scene: Path, out: Path, *extra: str) -> Run:
+    return run_main("plan", str(scene), "--out", str(out), "--rate", "10", "--quiet", *extra)
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def test_a_failed_write_leaves_the_earlier_outputs_whole(scenes, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    assert plain_run(scenes["none"], out, "--no-figures").code == 0
+    before = snapshot(out)
+
+    def disk_full(path, *args, **kwargs):
+        Path(path).write_text('{"status": "ok", "fro')  # a first block, then the disk is full
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(export, "write_result_json", disk_full)
+    run = plain_run(scenes["none"], out, "--no-figures", "--seed", "5")
+    assert run.code == 1
+    assert "writing the outputs failed: No space left on device" in one_line_reason(run)
+    assert snapshot(out) == before  # the earlier run's files, byte for byte
+    assert sorted(p.name for p in out.iterdir()) == sorted(before)  # no staging folder left
+
+
+def test_an_interrupt_while_writing_leaves_no_half_written_file(scenes, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    assert plain_run(scenes["none"], out, "--no-figures").code == 0
+    before = snapshot(out)
+
+    def interrupted(path, trajectory, *args, **kwargs):
+        Path(path).write_text("t [s],q_joint1 [deg]\n0.0,1.0\n")  # mid-motion
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(export, "write_csv", interrupted)
+    run = plain_run(scenes["none"], out, "--no-figures", "--seed", "5")
+    assert run.code == 130 and one_line_reason(run) == "hybridplan: interrupted"
+    assert snapshot(out) == before and len(list(out.iterdir())) == len(before)
+
+
+def test_a_rerun_removes_what_the_earlier_run_wrote_and_this_one_does_not(scenes, tmp_path):
+    out = tmp_path / "out"
+    (out / "notes.txt").parent.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert plain_run(scenes["sphere"], out).code == 0
+    assert (out / "clearance.png").is_file()
+    assert plain_run(scenes["none"], out).code == 0  # no obstacles: no clearance plot
+    assert sorted(p.name for p in out.iterdir()) == sorted([*OUTPUTS, "notes.txt"])
+    assert (out / "notes.txt").read_text() == "mine"  # not ours: left alone
+
+
+def test_a_planted_symlink_is_replaced_not_followed(scenes, tmp_path):
+    out, victim = tmp_path / "out", tmp_path / "victim.txt"
+    out.mkdir()
+    victim.write_text("precious")
+    (out / "trajectory.csv").symlink_to(victim)
+    assert plain_run(scenes["none"], out, "--no-figures").code == 0
+    assert victim.read_text() == "precious"
+    assert not (out / "trajectory.csv").is_symlink()
+    assert (out / "trajectory.csv").read_text().startswith("t [s],")
+
+
+@pytest.mark.parametrize(
+    ("where", "pattern"),
+    [
+        ("file", r"exists and is not a folder"),
+        ("under a file", r"cannot write the outputs there"),
+    ],
+)
+def test_a_bad_out_is_refused_before_planning(scenes, tmp_path, monkeypatch, where, pattern):
+    blocker = tmp_path / "taken"
+    blocker.write_text("a file")
+    out = blocker if where == "file" else blocker / "out"
+    planned = []
+    monkeypatch.setattr(single, "plan", lambda *a, **k: planned.append(1))
+    run = plain_run(scenes["none"], out)
+    assert run.code == 2 and re.search(pattern, one_line_reason(run))
+    assert planned == []  # found before planning
+
+
+def test_an_empty_out_is_refused(scenes, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["plan", str(scenes["none"]), "--out", ""])
+    assert info.value.code == 2
+    assert "empty string" in capsys.readouterr().err
+
+
+def test_too_many_csv_rows_are_refused_before_planning(scenes, tmp_path, monkeypatch):
+    planned = []
+    monkeypatch.setattr(single, "plan", lambda *a, **k: planned.append(1))
+    for rate in ("1e9", "1e5"):  # 96 GiB of samples; a 650 MB CSV
+        run = run_main("plan", str(scenes["none"]), "--out", str(tmp_path), "--rate", rate)
+        reason = one_line_reason(run)
+        assert run.code == 2 and "rows of trajectory.csv, more than --max-rows" in reason
+    assert planned == [] and not any(tmp_path.iterdir())
+    # The limit is the user's to raise: 1e5 Hz over at most 25 s is 2,500,001 rows.
+    monkeypatch.undo()
+    args = ["--rate", "1e5", "--max-rows", "3000000", "--no-figures", "--quiet"]
+    assert run_main("plan", str(scenes["infeasible"]), "--out", str(tmp_path), *args).code == 1
+
+
+def test_control_characters_in_a_name_reach_the_terminal_escaped(tmp_path):
+    evil = "evil\\u001b[31m\\nhybridplan: forged"  # TOML escapes: ESC and a newline
+    text = scenario_text("x", interval_bounds=(0.05, 0.1)).replace('name = "x"', f'name = "{evil}"')
+    path = tmp_path / "evil.toml"
+    path.write_text(text)
+    run = plain_run(path, tmp_path / "out", "--no-figures")
+    assert run.code == 1
+    line = one_line_reason(run)  # one line: the newline did not forge a second one
+    assert "\x1b" not in run.stderr and "evil\\x1b[31m\\nhybridplan: forged" in line
+
+
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path):
+    scene = SCENARIOS / "scene_c.toml"  # several seconds of planning on its defaults
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hybridplan", "plan", str(scene), "--out", str(tmp_path / "o")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(3.0)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert stderr == "hybridplan: interrupted\n"
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+@pytest.mark.parametrize("command", ["plan", "plan-many"])
+def test_a_negative_seed_is_exit_2_for_both_commands(scenes, tmp_path, command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, str(scenes["none"]), "--out", str(tmp_path), "--seed", "-1"])
+    assert info.value.code == 2
+    assert "--seed" in capsys.readouterr().err
+
+
+def test_unreadable_files_do_not_stop_plan_many(batch, tmp_path):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'[scenario]\nname = "caf\xe9"\n')
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 3000 + "]" * 3000 + "\n")
+    files = [latin, batch["paper"], deep]
+    run = run_main(*plan_many_args(files, tmp_path / "out", "--workers", "1", "--no-figures"))
+    assert run.code == 2
+    rows = read_summary(run.out)
+    assert [row["status"] for row in rows] == ["invalid", "ok", "invalid"]
+    assert "not UTF-8" in rows[0]["reason"] and "nested too deeply" in rows[2]["reason"]
+    assert len(run.stderr.splitlines()) == 2
+
+
+def test_scene_names_that_would_land_on_the_summary_or_the_folder_itself():
+    names = folder_names([Path("summary.csv.toml"), Path("..toml"), Path("a/.toml"), Path("x")])
+    assert "summary.csv" not in names and all(n not in ("", ".", "..") for n in names)
+    assert len(set(names)) == len(names)
+
+
+def test_a_urdf_without_joints_or_broken_is_one_line(tmp_path):
+    (tmp_path / "r.urdf").write_text('<robot name="r"><link name="a"/></robot>')
+    (tmp_path / "b.urdf").write_text(
+        '<robot name="b"><link name="a"/><joint name="j" type="revolute"><parent link="a"/>'
+        '<child link="c"/></joint></robot>'
+    )
+    for name, pattern in (("r", "has no joints"), ("b", "urdfdom: .*does not specify limits")):
+        text = scenario_text("u").replace('model = "puma560"', f'urdf = "{name}.urdf"')
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        done = subprocess.run(
+            [sys.executable, "-m", "hybridplan", "plan", str(path), "--out", str(tmp_path / "o")],
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2
+        lines = done.stderr.splitlines()
+        assert len(lines) == 1 and re.search(pattern, lines[0]), done.stderr

@@ -34,5 +34,6 @@ def say(*lines: object) -> None:
 
 
 def complain(text: object) -> None:
-    """One ``hybridplan: ...`` line on stderr: ``text`` on one line, cleaned."""
-    print(f"hybridplan: {clean(one_line(text))}", file=sys.stderr, flush=True)
+    """One ``hybridplan: ...`` line on stderr: ``text`` cleaned (a newline in it shows as
+    ``\\n``)."""
+    print(f"hybridplan: {clean(text)}", file=sys.stderr, flush=True)
