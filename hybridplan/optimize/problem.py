@@ -16,6 +16,9 @@ from ..trajectory.spline import Construction, ViaPointSpline, build_batch, n_int
 
 # Length scale of the collision penalty: 1 for touching the margin, +1 per 10 cm beyond it.
 _COLLISION_SCALE = 0.1
+# The least relative margin on a time scale: far above the time scale's proven error for any
+# ordinary candidate (about 1e-14), far below anything a user could notice.
+TIME_SCALE_MARGIN = 1e-9
 
 
 def collision_term(clearance: np.ndarray, margin: float) -> np.ndarray:
@@ -43,6 +46,8 @@ class Evaluation:
         limits exactly (``< 1``: the candidate could run faster; ``inf``: it leaves the position
         limits, which no time scaling repairs). See
         :func:`hybridplan.trajectory.limits.limit_check`.
+    time_scale_error : (m,)
+        A proven bound on the relative error of ``time_scale`` (the extrema's rounding).
     clearance : (m,)
         Certified minimum distance (m) between the arm and the obstacles over the whole motion
         (``inf`` without obstacles), refined only as far as needed to decide the margin.
@@ -55,12 +60,25 @@ class Evaluation:
     violation: np.ndarray
     excess: np.ndarray
     time_scale: np.ndarray
+    time_scale_error: np.ndarray
     clearance: np.ndarray
     collision: np.ndarray
 
     @property
     def feasible(self) -> np.ndarray:
         return self.violation == 0.0
+
+    @property
+    def time_scale_margin(self) -> np.ndarray:
+        """``(m,)``: the relative margin on :attr:`time_scale` that keeps a candidate so scaled
+        inside its limits despite rounding: ``1e-9``, or twice the proven error of the time
+        scale where that is larger."""
+        return np.maximum(TIME_SCALE_MARGIN, 2.0 * self.time_scale_error)
+
+    @property
+    def safe_time_scale(self) -> np.ndarray:
+        """``(m,)``: :attr:`time_scale` raised by :attr:`time_scale_margin`."""
+        return self.time_scale * (1.0 + self.time_scale_margin)
 
     def take(self, index: np.ndarray) -> Evaluation:
         """The evaluation of the candidates ``index`` (indices or a boolean mask), in that order."""
@@ -213,7 +231,15 @@ class TrajectoryProblem:
         clearance = self._clearance(built.coeffs, built.intervals, stop_above=self.margin)
         collision = collision_term(clearance, self.margin)
         violation = excess.sum(axis=(1, 2)) + collision
-        return Evaluation(objectives, violation, excess, check.time_scale, clearance, collision)
+        return Evaluation(
+            objectives,
+            violation,
+            excess,
+            check.time_scale,
+            check.time_scale_error,
+            clearance,
+            collision,
+        )
 
     def _clearance(self, coeffs: np.ndarray, spans: np.ndarray, stop_above: float) -> np.ndarray:
         if self.collision is None:
@@ -233,12 +259,13 @@ class TrajectoryProblem:
 
         The copies lie on the boundary of the velocity/acceleration/jerk limits and their
         objectives follow from the scaling law (``S1 -> c S1``, ``S2 -> c**-3 S2``), so they
-        cost no evaluation. A relative margin of 1e-9 on ``c`` keeps them inside the limits
-        despite rounding. Copies outside the interval bounds, or of candidates that leave the
-        position limits, are dropped. Time scaling leaves the geometric path unchanged, so a
-        copy keeps its original's clearance and collision term. Returns ``(X, F, CV)``.
+        cost no evaluation. The margin of :attr:`Evaluation.safe_time_scale` keeps them inside
+        the limits despite rounding. Copies outside the interval bounds, or of candidates that
+        leave the position limits, are dropped. Time scaling leaves the geometric path
+        unchanged, so a copy keeps its original's clearance and collision term. Returns
+        ``(X, F, CV)``.
         """
-        c = evaluation.time_scale * (1.0 + 1e-9)
+        c = evaluation.safe_time_scale
         scaled = X * c[:, None]
         ok = np.isfinite(c) & np.all((scaled >= self.lower) & (scaled <= self.upper), axis=1)
         factors = np.stack([c[ok], c[ok] ** -3.0], axis=1)

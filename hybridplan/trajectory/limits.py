@@ -282,10 +282,23 @@ class LimitCheck:
     trajectory with every interval multiplied by ``c`` meets the velocity, acceleration and jerk
     limits (derivative ``r`` scales as ``c ** -r``; ``c < 1`` means the candidate could run
     faster); ``inf`` where the position band is left, which no time scaling repairs.
+    ``time_scale_error`` ``(m,)``: a proven bound on the relative error of ``time_scale`` from
+    the rounding of the extrema (:data:`VALUE_ERROR`); a factor ``c (1 + e)`` with ``e`` above
+    it meets the limits.
     """
 
     excess: np.ndarray
     time_scale: np.ndarray
+    time_scale_error: np.ndarray
+
+
+# A proven bound on the error of an extreme value, relative to the sum of the moduli of its
+# span polynomial's coefficients (in x, as evaluated): Horner's rounding on [0, 1] is at most
+# 2 d u (d = 5, u = 2**-53: 1.1e-15); where a stationary point comes from Newton, the stop
+# rule |f(x) step| <= 1e-15 max|c_f| bounds the value's distance to the stationary value by
+# about d times that (5e-15). Measured against exact rational arithmetic on the paper
+# benchmark: at most 8.6e-16.
+VALUE_ERROR = 1e-13
 
 
 def limit_check(
@@ -305,8 +318,23 @@ def limit_check(
         excess[:, order] += np.maximum(lower[order] - span_min[order].min(axis=1), 0.0)
     ratios = _scale_ratios(span_max, span_min, limits)
     time_scale = np.max([r.max(axis=(1, 2)) for r in ratios], axis=0)
+    # The same with every span's peak raised by its proven error: no true peak can need more.
+    local = np.ascontiguousarray(np.moveaxis(coeffs, 2, -1))  # (m, S, dof, 6)
+    inv_h = 1.0 / spans[:, :, None]
+    padding = [
+        VALUE_ERROR * np.abs(derivative_coeffs(local, r)).sum(axis=-1) * inv_h**r
+        for r in range(4)
+    ]
+    padded = _scale_ratios(
+        [span_max[r] + padding[r] for r in range(4)],
+        [span_min[r] - padding[r] for r in range(4)],
+        limits,
+    )
+    safe = np.max([r.max(axis=(1, 2)) for r in padded], axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        time_scale_error = np.where(time_scale > 0, safe / time_scale - 1.0, np.inf)
     time_scale[excess[:, 0].max(axis=1) > 0] = np.inf
-    return LimitCheck(excess, time_scale)
+    return LimitCheck(excess, time_scale, time_scale_error)
 
 
 def critical_points(coeffs: np.ndarray) -> list[np.ndarray]:

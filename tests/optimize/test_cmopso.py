@@ -23,7 +23,8 @@ def constr(X: np.ndarray) -> Evaluation:
     F = np.stack([x1, (1.0 + x2) / x1], axis=1)
     g = np.stack([np.maximum(6.0 - x2 - 9.0 * x1, 0.0), np.maximum(1.0 + x2 - 9.0 * x1, 0.0)], 1)
     none = np.zeros(X.shape[0])
-    return Evaluation(F, g.sum(axis=1), g[:, None, :], np.full(X.shape[0], np.nan), none, none)
+    nan = np.full(X.shape[0], np.nan)
+    return Evaluation(F, g.sum(axis=1), g[:, None, :], nan, nan, none, none)
 
 
 def constr_front(f1: np.ndarray) -> np.ndarray:
@@ -104,6 +105,7 @@ def test_swarm_on_an_infeasible_problem_returns_least_violating():
             ev.violation + 1.0 + X[:, 1],
             ev.excess,
             ev.time_scale,
+            ev.time_scale_error,
             ev.clearance,
             ev.collision,
         )

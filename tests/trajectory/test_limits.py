@@ -9,6 +9,7 @@ polynomials whose extrema are worked out by hand.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ import hybridplan as hp
 from hybridplan import paper
 from hybridplan.config import BoundaryConditions, Limits
 from hybridplan.optimize.problem import TrajectoryProblem
-from hybridplan.trajectory.limits import Extrema, extrema, limit_check
+from hybridplan.trajectory.limits import VALUE_ERROR, Extrema, extrema, limit_check
 from hybridplan.trajectory.spline import ViaPointSpline, build_batch
 
 BENCH_VIA = paper.via()
@@ -556,3 +557,101 @@ def test_problem_rejects_bad_candidates():
         problem.evaluate(np.ones((3, 4)))
     with pytest.raises(hp.InvalidInput, match="positive"):
         problem.evaluate(np.array([[1.0, 1.0, 0.0, 1.0, 1.0]]))
+
+
+# --- the extrema's proven error, and members scaled right onto the limits -------------------
+
+
+def _exact_span_peak(c, h: float, order: int) -> Fraction:
+    """Largest modulus of derivative ``order`` of one span (local Taylor coefficients ``c``,
+    length ``h``) in exact rational arithmetic: its stationary points bracketed through the
+    derivatives' own roots and bisected to 2**-70 (the value then errs by far less than the
+    bound under test)."""
+
+    def value(p, x):
+        out = Fraction(0)
+        for ci in reversed(p):
+            out = out * x + ci
+        return out
+
+    def derivative(p):
+        return [p[i] * i for i in range(1, len(p))]
+
+    def roots(p):
+        if len(p) <= 1 or not any(p):
+            return []
+        cuts = [Fraction(0), *sorted(r for r in roots(derivative(p)) if 0 < r < 1), Fraction(1)]
+        found = []
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            fa, fb = value(p, a), value(p, b)
+            if fa == 0 or fa * fb < 0:
+                lo, hi = a, b
+                while fa != 0 and hi - lo > Fraction(1, 2**70):
+                    mid = (lo + hi) / 2
+                    if (value(p, mid) > 0) == (fa > 0):
+                        lo = mid
+                    else:
+                        hi = mid
+                found.append(lo)
+        return found
+
+    p = [Fraction(float(v)) for v in c]
+    for _ in range(order):
+        p = derivative(p)
+    p = [pi / Fraction(h) ** order for pi in p]
+    points = [Fraction(0), Fraction(1), *roots(derivative(p))]
+    return max(abs(value(p, x)) for x in points)
+
+
+@settings(max_examples=5, deadline=None)
+@given(st.lists(_interval, min_size=5, max_size=5))
+def test_extreme_values_are_within_their_proven_error(h):
+    """Every exact peak of every order and span, against rational arithmetic."""
+    problem = TrajectoryProblem(paper.via(), paper.limits(), (0.05, 5.0))
+    built = problem.build(np.array([h]))
+    ex = extrema(built.coeffs, built.intervals)
+    for order in range(4):
+        for joint in range(6):
+            exact = max(
+                _exact_span_peak(built.coeffs[0, s, :, joint], built.intervals[0, s], order)
+                for s in range(built.intervals.shape[1])
+            )
+            local = built.coeffs[0, :, :, joint]
+            k = np.arange(order, 6)
+            falling = np.prod([k - i for i in range(order)], axis=0) if order else 1.0
+            scale = (np.abs(local[:, order:]) * falling).sum(axis=1) / built.intervals[0] ** order
+            bound = VALUE_ERROR * scale.max()
+            assert abs(float(Fraction(float(ex.peak[0, order, joint])) - exact)) <= bound
+
+
+def _sampled_peak(spline: ViaPointSpline, order: int) -> np.ndarray:
+    """Largest sampled modulus per joint: every span 2,000 times, then 2,000 times again over the
+    sampling step either side of each joint's largest sample (scipy's BSpline, not our code)."""
+    edges = np.concatenate([[0.0], np.cumsum(spline.intervals)])
+    t = np.concatenate([np.linspace(a, b, 2000) for a, b in zip(edges[:-1], edges[1:])])
+    values = np.abs(spline(t, order))
+    peaks = values.max(axis=0)
+    step = np.diff(t).max()
+    for j, i in enumerate(values.argmax(axis=0)):
+        near = np.clip(np.linspace(t[i] - step, t[i] + step, 2000), 0.0, spline.duration)
+        peaks[j] = max(peaks[j], np.abs(spline(near, order)[:, j]).max())
+    return peaks
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(_interval, min_size=5, max_size=5))
+def test_time_scaled_copies_sit_on_the_limits_and_never_beyond(h):
+    limits = paper.limits()
+    problem = TrajectoryProblem(paper.via(), limits, (1e-3, 50.0))
+    X = np.array([h])
+    X_copy, _, _ = problem.time_scaled_copies(X, problem.evaluate(X))
+    if not X_copy.shape[0]:
+        return  # outside the interval bounds once scaled
+    spline = ViaPointSpline(paper.via(), X_copy[0])
+    ratios = [
+        _sampled_peak(spline, order) / limit
+        for order, limit in ((1, limits.velocity), (2, limits.acceleration), (3, limits.jerk))
+    ]
+    worst = max(r.max() for r in ratios)
+    assert worst <= 1.0  # never beyond a limit, not by any tolerance
+    assert worst >= 1.0 - 1e-6  # and right on one: the copy is as fast as the limits allow

@@ -24,8 +24,9 @@ def travel_start(problem: TrajectoryProblem) -> np.ndarray:
 
 def onto_limits(problem: TrajectoryProblem, h: np.ndarray) -> np.ndarray:
     """``h`` scaled by its exact time scale, inside the interval bounds."""
-    c = float(problem.evaluate(h[None]).time_scale[0])
-    scaled = h * c * (1.0 + 1e-9) if math.isfinite(c) else h
+    found = problem.evaluate(h[None])
+    c, margin = float(found.time_scale[0]), float(found.time_scale_margin[0])
+    scaled = h * c * (1.0 + margin) if math.isfinite(c) else h
     return np.clip(scaled, problem.lower, problem.upper)
 
 
