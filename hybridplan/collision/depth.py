@@ -78,12 +78,22 @@ def penetration(
     directions worth trying first (EPA's normals)."""
     link_axes = R.T
     own = _axes(part)
-    crossed = np.cross(link_axes[:, None, :], own[None, :, :]).reshape(-1, 3)
+    # Cross products of every link axis with every obstacle axis, written out (np.cross costs
+    # more than the rest of the first pass here).
+    a, b = link_axes[:, None, :], own[None, :, :]
+    crossed = np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
     tried = [np.asarray(g, dtype=float).reshape(1, 3) for g in guesses]
-    u = np.vstack([*tried, link_axes, -link_axes, own, -own, crossed, -crossed, _DIRECTIONS])
-    length = np.linalg.norm(u, axis=1)
-    u = u[np.isfinite(length) & (length > 1e-9)]
-    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    u = np.concatenate([*tried, link_axes, -link_axes, own, -own, crossed, -crossed, _DIRECTIONS])
+    length = np.sqrt(np.einsum("ij,ij->i", u, u))
+    keep = np.isfinite(length) & (length > 1e-9)
+    u = u[keep] / length[keep, None]
 
     def along(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return overlap(R, c, half, part, u)

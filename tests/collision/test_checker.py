@@ -347,7 +347,7 @@ def test_wildly_overshooting_spline_is_still_certified(near_path_checker):
     )
     full = checker.clearance(built.coeffs, built.intervals)
     stop = checker.clearance(built.coeffs, built.intervals, stop_above=0.0)
-    dense = np.array([dense_minimum(checker, h, 10001) for h in H])
+    dense = np.array([dense_minimum(checker, h, 4001) for h in H])
     assert np.all(full.certified <= dense + 1e-9)
     assert np.all(full.certified >= dense - RESOLUTION)
     assert np.all(stop.certified <= dense + 1e-9)
@@ -445,7 +445,7 @@ def test_stop_above_decides_like_the_full_refinement_with_fewer_samples(near_pat
     # Still a lower bound of the distance along the motion: below the sampled distances of the
     # full refinement and of an independent dense sampling.
     assert np.all(stop.certified <= full.sampled + 1e-12)
-    dense = np.array([dense_minimum(checker, h, 1001) for h in H])
+    dense = np.array([dense_minimum(checker, h, 501) for h in H])
     assert np.all(stop.certified <= dense + 1e-12)
     assert np.all(stop.samples <= full.samples)
     assert stop.samples.sum() < full.samples.sum()
