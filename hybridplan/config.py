@@ -154,6 +154,10 @@ MAX_SEED = 2**64 - 1
 # swarm's final certificate take minutes), and a tenth of a millimetre is finer than any link
 # box models its link.
 MIN_COLLISION_RESOLUTION = 1e-4
+# Interval bounds (s): a microsecond to eleven days; far beyond them the boundary systems and
+# the jerk integral overflow (checked at the corners of [1e-6, 1e6]^n).
+MIN_INTERVAL = 1e-6
+MAX_INTERVAL = 1e6
 
 # The sigmoid inertia of eq. (15): w(0) = 0.6 and w(max_iter) = 0.1.
 _SIGMOID_C1 = 2.0 * math.log(3.0)
@@ -267,7 +271,8 @@ class RefineConfig:
 
 
 def check_interval_bounds(value: object) -> tuple[float, float]:
-    """``(low, high)`` in seconds with ``0 < low < high``, or :class:`InvalidInput`."""
+    """``(low, high)`` in seconds with ``MIN_INTERVAL <= low < high <= MAX_INTERVAL``, or
+    :class:`InvalidInput`."""
     try:
         bounds = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -280,6 +285,11 @@ def check_interval_bounds(value: object) -> tuple[float, float]:
     if low <= 0 or low >= high:
         raise InvalidInput(
             f"interval_bounds must satisfy 0 < low < high (seconds), got ({low}, {high})"
+        )
+    if low < MIN_INTERVAL or high > MAX_INTERVAL:
+        raise InvalidInput(
+            f"interval_bounds must lie within [{MIN_INTERVAL:g}, {MAX_INTERVAL:g}] s, got "
+            f"({low:g}, {high:g})"
         )
     return low, high
 

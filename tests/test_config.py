@@ -116,6 +116,10 @@ def test_a_wrong_setting_is_refused_naming_it(case):
         (lambda: hp.SwarmConfig(cognitive="1.0"), r"swarm\.cognitive must be a finite number"),
         (lambda: hp.SwarmConfig(social=math.nan), r"swarm\.social must be a finite number"),
         (lambda: hp.PlannerConfig(collision_resolution=1e-9), r"collision_resolution must be"),
+        (
+            lambda: hp.PlannerConfig(interval_bounds=(1e-300, 1e300)),
+            r"interval_bounds must lie within \[1e-06, 1e\+06\] s",
+        ),
     ],
 )
 def test_the_reported_cases(make, pattern):

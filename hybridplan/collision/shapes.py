@@ -39,8 +39,28 @@ __all__ = [
 _DEGENERATE_TOL = 1e-9
 
 
+# No cell a robot works in reaches this far (m): beyond it a shape's numbers overflow the
+# distance computations rather than describe an obstacle.
+MAX_EXTENT = 1e4
+
+
+def _within_reach(name: str, arr: np.ndarray) -> np.ndarray:
+    big = np.flatnonzero(np.abs(arr).ravel() > MAX_EXTENT)
+    if big.size:
+        raise InvalidInput(
+            f"{name} must be within {MAX_EXTENT:g} m, got {float(arr.ravel()[big[0]]):g} (metres, "
+            "world frame at the robot base)"
+        )
+    return arr
+
+
 def _positive_scalar(owner: str, name: str, value: object) -> float:
-    return float(as_float_array(f"{owner}.{name}", value, (), positive=True))
+    number = as_float_array(f"{owner}.{name}", value, (), positive=True)
+    return float(_within_reach(f"{owner}.{name}", number))
+
+
+def _point(name: str, value: object) -> np.ndarray:
+    return _within_reach(name, as_float_array(name, value, (3,)))
 
 
 class _Convex:
@@ -68,7 +88,7 @@ class Sphere(_Convex):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", _positive_scalar("Sphere", "radius", self.radius))
-        object.__setattr__(self, "center", as_float_array("Sphere.center", self.center, (3,)))
+        object.__setattr__(self, "center", _point("Sphere.center", self.center))
 
     def coal_geometry(self) -> coal.Sphere:
         """A new coal sphere centred at the local origin."""
@@ -107,8 +127,9 @@ class Box(_Convex):
     rotation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "size", as_float_array("Box.size", self.size, (3,), positive=True))
-        object.__setattr__(self, "center", as_float_array("Box.center", self.center, (3,)))
+        size = as_float_array("Box.size", self.size, (3,), positive=True)
+        object.__setattr__(self, "size", _within_reach("Box.size", size))
+        object.__setattr__(self, "center", _point("Box.center", self.center))
         object.__setattr__(self, "rotation", as_rotation("Box.rotation", self.rotation))
 
     def coal_geometry(self) -> coal.Box:
@@ -143,7 +164,7 @@ class _Axial(_Convex):
         name = type(self).__name__
         object.__setattr__(self, "radius", _positive_scalar(name, "radius", self.radius))
         object.__setattr__(self, "length", _positive_scalar(name, "length", self.length))
-        object.__setattr__(self, "center", as_float_array(f"{name}.center", self.center, (3,)))
+        object.__setattr__(self, "center", _point(f"{name}.center", self.center))
         object.__setattr__(self, "rotation", as_rotation(f"{name}.rotation", self.rotation))
 
     def pose(self) -> np.ndarray:
@@ -241,7 +262,9 @@ class ConvexHull(_Convex):
     points: np.ndarray
 
     def __post_init__(self) -> None:
-        pts = as_float_array("ConvexHull.points", self.points, (None, 3))
+        pts = _within_reach(
+            "ConvexHull.points", as_float_array("ConvexHull.points", self.points, (None, 3))
+        )
         if pts.shape[0] < 4:
             raise InvalidInput(
                 f"ConvexHull.points needs at least 4 points to enclose a volume, got {pts.shape[0]}"

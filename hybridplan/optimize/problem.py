@@ -153,6 +153,16 @@ class TrajectoryProblem:
         self.boundary = boundary if boundary is not None else BoundaryConditions()
         # (2, 3, dof): [start, end] x [velocity, acceleration, jerk], SI.
         self.boundary_array = self.boundary.as_array(dof)
+        caps = np.stack([limits.velocity, limits.acceleration, limits.jerk])
+        beyond = np.argwhere(np.abs(self.boundary_array) > caps[None])
+        if beyond.size:
+            side, order, j = (int(i) for i in beyond[0])
+            kind = ("velocity", "acceleration", "jerk")[order]
+            raise InvalidInput(
+                f"boundary.{('start', 'end')[side]}_{kind} of joint {j} is "
+                f"{self.boundary_array[side, order, j]:.6g} but the {kind} limit is "
+                f"{caps[order, j]:.6g}: no trajectory can start or end beyond its limits"
+            )
         if virtual_points not in ("free", "midpoint"):
             raise InvalidInput(
                 f"virtual_points must be 'free' or 'midpoint', got {virtual_points!r}"

@@ -322,8 +322,7 @@ def limit_check(
     local = np.ascontiguousarray(np.moveaxis(coeffs, 2, -1))  # (m, S, dof, 6)
     inv_h = 1.0 / spans[:, :, None]
     padding = [
-        VALUE_ERROR * np.abs(derivative_coeffs(local, r)).sum(axis=-1) * inv_h**r
-        for r in range(4)
+        VALUE_ERROR * np.abs(derivative_coeffs(local, r)).sum(axis=-1) * inv_h**r for r in range(4)
     ]
     padded = _scale_ratios(
         [span_max[r] + padding[r] for r in range(4)],

@@ -472,3 +472,24 @@ def test_link_geometry_model_errors():
         link_geometry_model(robot, [ok, Box([1, 1, 1])])
     with pytest.raises(InvalidInput, match="must be a hybridplan Robot"):
         link_geometry_model(robot.model, [ok])
+
+
+@pytest.mark.parametrize(
+    ("make", "pattern"),
+    [
+        (lambda: Sphere(1e300, [0, 0, 0]), r"Sphere\.radius must be within 10000 m, got 1e\+300"),
+        (lambda: Sphere(0.1, [2e4, 0, 0]), r"Sphere\.center must be within 10000 m, got 20000"),
+        (lambda: Box([1e5, 1, 1]), r"Box\.size must be within 10000 m"),
+        (lambda: Cylinder(0.1, 1e9), r"Cylinder\.length must be within"),
+        (lambda: Capsule(0.1, 1.0, [0, 0, -1e300]), r"Capsule\.center must be within"),
+        (
+            lambda: ConvexHull(np.random.default_rng(0).normal(size=(8, 3)) * 1e200),
+            r"ConvexHull\.points must be within",
+        ),
+    ],
+)
+def test_shapes_beyond_any_robot_cell_are_refused(make, pattern):
+    # Numbers this large overflow the distance computations (a 1e300 m sphere was reported
+    # -0 m from the arm).
+    with pytest.raises(InvalidInput, match=pattern):
+        make()

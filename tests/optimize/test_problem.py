@@ -69,3 +69,18 @@ def test_problem_rejects_bad_bounds_and_modes():
         hp.TrajectoryProblem(VIA, LIMITS, virtual_points="middle")
     with pytest.raises(InvalidInput, match=r"X must have shape \(any, 5\)"):
         hp.TrajectoryProblem(VIA, LIMITS).evaluate(np.ones((3, 4)))
+
+
+@pytest.mark.parametrize(
+    ("ends", "pattern"),
+    [
+        ({"end_velocity": [1e300] * 6}, r"boundary\.end_velocity of joint 0 is 1e\+300"),
+        ({"start_jerk": [0, 0, 0, 0, 0, -2.0]}, r"boundary\.start_jerk of joint 5 is -2"),
+    ],
+)
+def test_end_conditions_beyond_the_limits_are_refused(ends, pattern):
+    limits = paper.limits()
+    with pytest.raises(InvalidInput, match=pattern):
+        hp.TrajectoryProblem(paper.via(), limits, boundary=hp.BoundaryConditions(**ends))
+    inside = {k: np.sign(v) * 0.5 * limits.jerk[0] for k, v in ends.items()}
+    hp.TrajectoryProblem(paper.via(), limits, boundary=hp.BoundaryConditions(**inside))
