@@ -9,14 +9,22 @@ module imports the helpers below with ``from conftest import ...``.
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import hybridplan as hp
+
+# Property tests draw the same examples on every machine and every run (CI lands or not on one
+# run; a failure must reproduce). HYPOTHESIS_PROFILE=explore draws new examples each run.
+settings.register_profile("fixed", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fixed"))
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

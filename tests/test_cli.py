@@ -30,6 +30,7 @@ from conftest import SCENARIOS
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.cli import folder_names, main, single
+from hybridplan.cli import many as cli_many
 from hybridplan.execution import many
 from hybridplan.io import export
 from hybridplan.io.scenario import load_scenario
@@ -695,6 +696,24 @@ def test_an_interrupt_while_writing_leaves_no_half_written_file(scenes, tmp_path
     assert snapshot(out) == before and len(list(out.iterdir())) == len(before)
 
 
+def test_a_failed_summary_exits_1_and_keeps_the_earlier_summary(batch, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    args = plan_many_args([batch["paper"]], out, "--workers", "1", "--no-figures", "--quiet")
+    assert run_main(*args).code == 0
+    before = (out / "summary.csv").read_bytes()
+
+    def disk_full(scenes, path):
+        path.write_text("file,sta")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli_many, "_write_summary", disk_full)
+    run = run_main(*args)
+    assert run.code == 1
+    assert "writing summary.csv failed: No space left on device" in one_line_reason(run)
+    assert (out / "summary.csv").read_bytes() == before
+    assert not [p for p in out.iterdir() if p.name.startswith(".hybridplan-")]  # no staging
+
+
 def test_a_rerun_removes_what_the_earlier_run_wrote_and_this_one_does_not(scenes, tmp_path):
     out = tmp_path / "out"
     (out / "notes.txt").parent.mkdir()
@@ -780,7 +799,7 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path):
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     assert stderr == "hybridplan: interrupted\n"
-    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+    assert not (tmp_path / "o").exists()  # the folder it created went with the plan
 
 
 @pytest.mark.parametrize("command", ["plan", "plan-many"])

@@ -13,8 +13,9 @@ statuses, versions), ``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the
 scenario's angle units; radians for an arm with a prismatic joint)
 and PNG plots (the front, the joints with their limits, the clearance with obstacles), all of
 them complete or none (:mod:`hybridplan.io.outputs`). Exit code 0 on success, 1 when no
-feasible trajectory exists, 2 for an invalid scenario or option, 130 when interrupted (Ctrl-C),
-each failure with a one-line reason on stderr.
+feasible trajectory exists or the outputs could not be written (a full disk), 2 for an invalid
+scenario, option or output folder, 130 when interrupted (Ctrl-C), each failure with a one-line
+reason on stderr.
 
 ``plan-many`` reads every file first (an invalid one is reported and the others go on), plans
 the valid ones with :func:`hybridplan.plan_many` on a local process pool (``--workers``, by
@@ -23,7 +24,8 @@ default one process per CPU; one worker plans in this process) or on a Dask clus
 suffix tells apart files of the same stem), in this process as each scene ends. It prints a
 table of the scenes (``DIR/summary.csv`` holds the same), each failure's reason on stderr, and
 exits 0 when every scene planned, 1 when one had no feasible trajectory or raised while
-planning, 2 when a file was invalid (2 wins over 1).
+planning (or the summary could not be written), 2 when a file or the output folder was invalid
+(2 wins over 1), 130 when interrupted.
 """
 
 from __future__ import annotations

@@ -95,7 +95,8 @@ def parser() -> argparse.ArgumentParser:
         "`plan` for each into OUT/<file stem>/ (OUT/<stem>_2/, ... for a repeated stem); print "
         "a table of the scenes and write it as OUT/summary.csv. An invalid file is reported "
         "and the others still planned. Exit code 0 when every scene planned, 1 when one had "
-        "no feasible trajectory or raised while planning, 2 when a file was invalid.",
+        "no feasible trajectory or raised while planning or the summary could not be written, "
+        "2 when a file or the output folder was invalid, 130 when interrupted.",
     )
     many.add_argument("scenes", nargs="+", type=Path, metavar="SCENE", help="scenario files (TOML)")
     where = many.add_mutually_exclusive_group()
@@ -118,7 +119,7 @@ def parser() -> argparse.ArgumentParser:
         type=_seconds,
         default=5.0,
         metavar="SECONDS",
-        help="how long to wait for the --scheduler to answer (default 5 s)",
+        help="with --scheduler: how long to wait for it to answer (default 5 s)",
     )
     demo = commands.add_parser("demo", help="plan the paper benchmark on its defaults")
     for sub in (run, many, demo):

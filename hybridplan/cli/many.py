@@ -21,7 +21,7 @@ from typing import cast
 
 from tqdm import tqdm
 
-from ..errors import HybridplanError, InvalidInput, NotSupportedYet
+from ..errors import HybridplanError, InvalidInput, NotSupportedYet, OutputFailed
 from ..execution.many import TaskResult, plan_many
 from ..io.outputs import OutputFolder
 from ..io.scenario import Scenario, load_scenario
@@ -272,7 +272,12 @@ def run_many(
             plan_many(tasks, executor=executor, callback=finished)
         finally:
             bar.close()
-        _write_summary(scenes, summary.file(SUMMARY))
+        try:
+            _write_summary(scenes, summary.file(SUMMARY))
+        except OSError as error:  # a full disk: the earlier summary stays
+            raise OutputFailed(
+                f"{summary.path}: writing {SUMMARY} failed: {error.strerror or error}"
+            ) from None
         (written,) = summary.commit()
     if not options.quiet:
         counts = ", ".join(

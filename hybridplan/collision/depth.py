@@ -1,15 +1,16 @@
 """Penetration depth of a link box and an obstacle, from their support functions.
 
-coal's EPA is not to be trusted on its own: with tight tolerances it returned a depth of
-24.75 mm for a box and a cylinder whose overlap cannot exceed 18.15 mm, and on curved shapes it
-also comes out short. The depth is the smallest overlap extent over all directions: along a unit
-``u``, ``s(u) = h_link(u) + h_obstacle(-u)`` (``h`` the support function) is how far the obstacle
-must move along ``u`` to clear the link, so every ``s(u)`` bounds the depth from above and the
-minimum equals it. :func:`penetration` evaluates ``s`` at EPA's normals, at the shapes' own axes
-and their cross products (the separating axes, where a box's depth is attained exactly) and at
-a spread of directions, then descends from the best of them; the result never exceeds the
-overlap along any direction tried, so it can only be an upper bound of the true depth, and it
-is the true depth wherever the descent reaches the minimum.
+coal's EPA is not to be trusted on its own: with tight tolerances it returned a depth of 24.75
+mm for a box and a cylinder whose overlap cannot exceed 18.15 mm (54.18 mm against 44.67 mm in
+the tests), and on curved shapes it also comes out short. The depth is the smallest overlap
+extent over all directions: along a unit ``u``, ``s(u) = h_link(u) + h_obstacle(-u)`` (``h`` the
+support function) is how far the obstacle must move along ``u`` to clear the link, so every
+``s(u)`` bounds the depth from above and the minimum equals it. :func:`penetration` evaluates
+``s`` at EPA's normals, at the shapes' own axes and their cross products (the separating axes,
+where a box's depth is attained exactly) and at a spread of directions, then descends from the
+best of them; the result never exceeds the overlap along any direction tried, so it can only be
+an upper bound of the true depth, and it is the true depth wherever the descent reaches the
+minimum.
 
 Written by hand because coal offers EPA alone and no support-function queries from Python.
 """

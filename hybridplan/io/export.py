@@ -98,7 +98,10 @@ def _positive(name: str, value: object, unit: str) -> float:
 
 
 def joint_trajectory(
-    trajectory: ViaPointSpline, joint_names: Sequence[str], dt: float = 0.01
+    trajectory: ViaPointSpline,
+    joint_names: Sequence[str],
+    dt: float = 0.01,
+    max_points: int = MAX_CSV_ROWS,
 ) -> dict:
     """The trajectory in the layout of ROS ``trajectory_msgs/JointTrajectory``, as plain types.
 
@@ -109,6 +112,8 @@ def joint_trajectory(
         For example ``Robot.joint_names``.
     dt : float
         Spacing of the points (s), at least 1 ns.
+    max_points : int
+        The most points the message may have (:class:`InvalidInput` beyond, before sampling).
 
     Returns
     -------
@@ -126,6 +131,13 @@ def joint_trajectory(
     if dt < 1.0 / _NS_PER_S:
         raise InvalidInput(f"dt must be at least 1e-9 s (time_from_start resolution), got {dt}")
     names = _names(joint_names, trajectory.dof)
+    max_points = check_int("max_points", max_points, 1)
+    needed = sample_count(trajectory.duration, dt)
+    if needed > max_points:
+        raise InvalidInput(
+            f"a point every {dt:g} s over {trajectory.duration:.6g} s gives {needed:,} points, "
+            f"more than max_points = {max_points:,}"
+        )
     end_ns = math.floor(trajectory.duration * _NS_PER_S)
     grid_ns = np.rint(np.arange(math.floor(end_ns / (dt * _NS_PER_S)) + 1) * dt * _NS_PER_S)
     stamps = [int(ns) for ns in grid_ns if ns < end_ns] + [end_ns]

@@ -6,11 +6,12 @@ with an atomic rename: a full disk or a Ctrl-C leaves the earlier files or none,
 truncated ``result.json`` or a CSV that ends mid-motion. The files of an earlier run that this
 run does not write again (a ``clearance.png`` from a run with obstacles) are removed, so what
 the folder holds belongs to one run. A rename replaces a planted symbolic link rather than
-writing through it.
+writing through it. A folder created for a run that ends without outputs is removed again.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
@@ -43,6 +44,8 @@ class OutputFolder:
             raise InvalidInput(
                 f"{self.path}: exists and is not a folder (expected an output folder)"
             )
+        # A folder this run made is removed again if the run ends without outputs.
+        self._created = not self.path.exists()
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             self._staging = Path(tempfile.mkdtemp(prefix=".hybridplan-", dir=self.path))
@@ -87,6 +90,7 @@ class OutputFolder:
                     target.unlink()
             for name in staged:
                 os.replace(self._staging / name, self.path / name)
+            self._created = False
         except OSError as error:
             raise OutputFailed(
                 f"{self.path}: moving the outputs into place failed: {error.strerror or error}"
@@ -96,5 +100,9 @@ class OutputFolder:
         return [self.path / name for name in staged]
 
     def discard(self) -> None:
-        """Remove the staging folder and whatever it still holds."""
+        """Remove the staging folder and whatever it still holds, and the folder itself if this
+        run created it and it is still empty."""
         shutil.rmtree(self._staging, ignore_errors=True)
+        if self._created:
+            with contextlib.suppress(OSError):  # not empty: other runs' files stay
+                self.path.rmdir()

@@ -16,8 +16,9 @@ from ..trajectory.spline import Construction, ViaPointSpline, build_batch, n_int
 
 # Length scale of the collision penalty: 1 for touching the margin, +1 per 10 cm beyond it.
 _COLLISION_SCALE = 0.1
-# The least relative margin on a time scale: far above the time scale's proven error for any
-# ordinary candidate (about 1e-14), far below anything a user could notice.
+# The least relative margin on a time scale: far above the time scale's proven error for an
+# ordinary candidate (1e-13 to 1e-12 on the paper benchmark), far below anything a user could
+# notice.
 TIME_SCALE_MARGIN = 1e-9
 
 

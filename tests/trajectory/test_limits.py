@@ -539,6 +539,8 @@ def test_problem_matches_extrema_on_random_cases(case, frac, rnd):
     # Limits near the trajectory's own peaks, so both feasible and infeasible cases arise.
     rng = np.random.default_rng(rnd.randrange(2**32))
     peaks = ex.peak[0, 1:] * rng.uniform(0.5, 1.5, size=(3, dof)) * frac + 1e-3
+    if bc is not None:  # the end conditions themselves must be within the limits (InvalidInput)
+        peaks = np.maximum(peaks, np.abs(bc.as_array(dof)).max(axis=0))
     position = np.abs(via).max(axis=0) + 0.5
     limits = Limits(peaks[0], peaks[1], peaks[2], position)
     problem = TrajectoryProblem(via, limits, (0.05, 5.0), mode, bc)
