@@ -284,3 +284,24 @@ def test_result_dict_checks_the_names(result, tmp_path):
     with pytest.raises(hp.InvalidInput, match="units must be one of"):
         write_csv(tmp_path / "x.csv", result.trajectory, units="turns")
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_row_and_point_limits_allow_exactly_what_is_written(result, tmp_path):
+    trajectory = result.trajectory
+    _, table = samples_table(trajectory, rate_hz=50.0)
+    rows = len(table)
+    # Every 20 ms from 0, and the end time unless it is on the grid.
+    assert rows - math.floor(trajectory.duration * 50.0) in (1, 2)
+    points = len(joint_trajectory(trajectory, NAMES, dt=0.02)["points"])
+    # Within the limit: the same outputs; one fewer allowed: refused, nothing written.
+    samples_table(trajectory, rate_hz=50.0, max_rows=rows)
+    joint_trajectory(trajectory, NAMES, dt=0.02, max_points=points)
+    with pytest.raises(hp.InvalidInput, match=f"more than max_rows = {rows - 1:,}"):
+        samples_table(trajectory, rate_hz=50.0, max_rows=rows - 1)
+    with pytest.raises(hp.InvalidInput, match=f"more than max_points = {points - 1:,}"):
+        joint_trajectory(trajectory, NAMES, dt=0.02, max_points=points - 1)
+    with pytest.raises(hp.InvalidInput, match="more than max_rows"):
+        write_csv(tmp_path / "big.csv", trajectory, rate_hz=1e12)  # refused before sampling
+    assert not (tmp_path / "big.csv").exists()
+    with pytest.raises(hp.InvalidInput, match="more than max_samples"):
+        trajectory.sample(1e-12)
