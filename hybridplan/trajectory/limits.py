@@ -18,6 +18,7 @@ only to skip spans that provably cannot hold the extreme value.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -299,6 +300,9 @@ class LimitCheck:
 # about d times that (5e-15). Measured against exact rational arithmetic on the paper
 # benchmark: at most 8.6e-16.
 VALUE_ERROR = 1e-13
+# (6, 3): |coefficients| of a quintic in x, times row j column r - 1, summed, give the sum of
+# the |coefficients| of its derivative r = 1, 2, 3 (the falling factorials j! / (j - r)!).
+_DERIVATIVE_WEIGHTS = np.array([[float(math.perm(j, r)) for r in (1, 2, 3)] for j in range(6)])
 
 
 def limit_check(
@@ -319,17 +323,17 @@ def limit_check(
     ratios = _scale_ratios(span_max, span_min, limits)
     time_scale = np.max([r.max(axis=(1, 2)) for r in ratios], axis=0)
     # The same with every span's peak raised by its proven error: no true peak can need more.
-    local = np.ascontiguousarray(np.moveaxis(coeffs, 2, -1))  # (m, S, dof, 6)
+    # (m, S, dof, 3): the sums of |coefficients| of velocity, acceleration and jerk in x (one
+    # matrix product; a stacked matmul of tiny matrices is several times slower).
+    sums = np.tensordot(np.abs(coeffs), _DERIVATIVE_WEIGHTS[: coeffs.shape[2]], axes=(2, 0))
     inv_h = 1.0 / spans[:, :, None]
-    padding = [
-        VALUE_ERROR * np.abs(derivative_coeffs(local, r)).sum(axis=-1) * inv_h**r for r in range(4)
-    ]
-    padded = _scale_ratios(
-        [span_max[r] + padding[r] for r in range(4)],
-        [span_min[r] - padding[r] for r in range(4)],
-        limits,
-    )
-    safe = np.max([r.max(axis=(1, 2)) for r in padded], axis=0)
+    safe = np.zeros(coeffs.shape[0])
+    for r in range(1, 4):
+        padded = np.maximum(np.abs(span_max[r]), np.abs(span_min[r]))
+        padded += VALUE_ERROR * sums[..., r - 1] * inv_h**r
+        # The root is monotone: taken of each candidate's largest ratio only (a bound needs no
+        # bit-exact ordering), it costs m powers instead of m * S * dof.
+        safe = np.maximum(safe, (padded / limits[r - 1]).max(axis=(1, 2)) ** (1.0 / r))
     with np.errstate(invalid="ignore", divide="ignore"):
         time_scale_error = np.where(time_scale > 0, safe / time_scale - 1.0, np.inf)
     time_scale[excess[:, 0].max(axis=1) > 0] = np.inf
