@@ -38,14 +38,19 @@ class RunOptions:
         )
 
 
-def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive, finite rate in Hz, got {text!r}")
-    return value
+def _positive(what: str):
+    """A parser of a positive, finite number; ``what`` names it in the error."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+
+    return parse
 
 
 def _count(what: str, low: int, high: int | None = None):
@@ -60,16 +65,6 @@ def _count(what: str, low: int, high: int | None = None):
         return value
 
     return parse
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
 
 
 def _folder(text: str) -> Path:
@@ -116,7 +111,7 @@ def parser() -> argparse.ArgumentParser:
     )
     many.add_argument(
         "--connect-timeout",
-        type=_seconds,
+        type=_positive("a positive number of seconds"),
         default=5.0,
         metavar="SECONDS",
         help="with --scheduler: how long to wait for it to answer (default 5 s)",
@@ -134,7 +129,10 @@ def parser() -> argparse.ArgumentParser:
             "--no-refine", action="store_true", help="the swarm alone (no Ipopt refinement)"
         )
         sub.add_argument(
-            "--rate", type=_rate, default=1000.0, help="trajectory.csv sample rate (Hz, 1000)"
+            "--rate",
+            type=_positive("a positive, finite rate in Hz"),
+            default=1000.0,
+            help="trajectory.csv sample rate (Hz, 1000)",
         )
         sub.add_argument(
             "--max-rows",
