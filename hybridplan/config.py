@@ -270,6 +270,89 @@ class RefineConfig:
             raise InvalidInput(f"refine tolerance must be in (0, 1), got {self.tolerance!r}")
 
 
+MAX_SHAPE_STEPS = 5_000
+MAX_SHAPE_POINTS = 1_000
+
+
+@dataclass(frozen=True)
+class ShapeConfig:
+    """Shape freedom (:mod:`hybridplan.optimize.shape`): the motion's shape between via-points
+    becomes a decision variable, beside the paper family's timing.
+
+    The richer family is the jerk-step family
+    (:class:`hybridplan.trajectory.steps.JerkStepTrajectory`): piecewise-constant jerk on steps
+    that are fixed fractions of each segment between two via-points, the segment durations and
+    the whole shape free; docs/method.md says why.
+
+    Parameters
+    ----------
+    steps : int
+        Steps over the whole motion, shared among the segments in proportion to their durations
+        in the paper family's fastest member (at least 3 in the first and last segment, 1 in the
+        others). More steps come closer to the physical limit and cost more per solve.
+    points : int
+        Jerk-minimising solves at time budgets spread evenly between the richer family's
+        minimum time and the paper front's longest duration (the minimum-time solve comes on
+        top).
+    tolerance : float or (n - 2,) or (n - 2, dof) array_like
+        Half-width (rad) of the box each intermediate via-point may be passed in instead of
+        exactly: one number for all, one per via-point, or one per via-point and joint. The
+        first and last via-points are always met exactly. Zero (the default) meets every one.
+    """
+
+    steps: int = 90
+    points: int = 12
+    tolerance: float | tuple = 0.0
+
+    def __post_init__(self) -> None:
+        check_int("shape steps", self.steps, 3, MAX_SHAPE_STEPS)
+        check_int("shape points", self.points, 0, MAX_SHAPE_POINTS)
+        tol = np.asarray(self.tolerance, dtype=float) if _is_numeric(self.tolerance) else None
+        if tol is None or tol.ndim > 2 or not np.all(np.isfinite(tol)) or np.any(tol < 0):
+            raise InvalidInput(
+                "shape tolerance must be a number >= 0 (rad) or an array of them, one per "
+                f"intermediate via-point (and joint), got {self.tolerance!r}"
+            )
+        # Kept as numbers or tuples, so that configurations compare and hash by value.
+        object.__setattr__(
+            self,
+            "tolerance",
+            float(tol) if tol.ndim == 0 else tuple(map(tuple, tol.tolist())) if tol.ndim == 2
+            else tuple(tol.tolist()),
+        )
+
+    def tolerance_box(self, n: int, dof: int) -> np.ndarray:
+        """``(n, dof)`` half-widths for ``n`` via-points of ``dof`` joints (zero rows at both
+        ends), or :class:`InvalidInput` when :attr:`tolerance` has another shape."""
+        tol = np.asarray(self.tolerance, dtype=float)
+        inner = n - 2
+        if tol.ndim == 1 and tol.shape == (inner,):
+            tol = tol[:, None]
+        elif tol.ndim == 2 and tol.shape != (inner, dof):
+            tol = None  # type: ignore[assignment]
+        elif tol.ndim == 1:
+            tol = None  # type: ignore[assignment]
+        if tol is None:
+            raise InvalidInput(
+                f"shape tolerance must be one number, {inner} numbers (one per intermediate "
+                f"via-point) or a ({inner}, {dof}) array, got shape "
+                f"{np.shape(self.tolerance)}"
+            )
+        box = np.zeros((n, dof))
+        box[1:-1] = np.broadcast_to(tol, (inner, dof))
+        return box
+
+
+def _is_numeric(value: object) -> bool:
+    if isinstance(value, (bool, str)):
+        return False
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
 def check_interval_bounds(value: object) -> tuple[float, float]:
     """``(low, high)`` in seconds with ``MIN_INTERVAL <= low < high <= MAX_INTERVAL``, or
     :class:`InvalidInput`."""
@@ -322,6 +405,10 @@ class PlannerConfig:
     self_collision : bool
         Also keep non-neighbouring link boxes apart (off by default, as in the paper). The
         clearance then certifies the obstacle distance and half of the self distance.
+    shape : ShapeConfig, optional
+        Shape freedom on top of the paper family (``None``, the default: the paper family
+        only, bit for bit). The plan then also returns the richer family's front
+        (``PlanResult.shape``) and selects from both.
     workers : int, optional
         Worker processes started for the run (``None``, the default: this process). The
         swarm's batches are split in contiguous chunks, one per worker, and each member's
@@ -341,6 +428,7 @@ class PlannerConfig:
     margin: float = 0.0
     collision_resolution: float = 0.02
     self_collision: bool = False
+    shape: ShapeConfig | None = None
     workers: int | None = None
 
     def __post_init__(self) -> None:
@@ -360,6 +448,10 @@ class PlannerConfig:
             unit="metres",
         )
         check_bool("self_collision", self.self_collision)
+        if self.shape is not None and not isinstance(self.shape, ShapeConfig):
+            raise InvalidInput(
+                f"shape must be None or a ShapeConfig, got {type(self.shape).__name__}"
+            )
         if not isinstance(self.swarm, SwarmConfig):
             raise InvalidInput(f"swarm must be a SwarmConfig, got {type(self.swarm).__name__}")
         check_int("seed", self.seed, 0, MAX_SEED)

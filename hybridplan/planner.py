@@ -17,6 +17,7 @@ from .optimize import cmopso
 from .optimize.front import AssembledFront, assemble
 from .optimize.problem import TrajectoryProblem
 from .optimize.refine import Refinement, Refiner, refine_front
+from .optimize.shape.front import shape_front
 from .result import PlanResult
 from .robot import Robot
 from .trajectory.spline import batch_bytes
@@ -110,12 +111,23 @@ def plan(
         accepted = sum(r.accepted for r in records)
         message = f"{assembled.message}; refinement accepted {accepted} of {len(records)} solves"
         assembled = dataclasses.replace(assembled, message=message)
+    selected_at = time.perf_counter()
+    shaped = None
+    if config.shape is not None:
+        shaped = shape_front(problem, config.shape, assembled.front)
+        message = (
+            f"{assembled.message}; shape freedom: minimum time {shaped.min_time:.4f} s "
+            f"(paper family {shaped.paper_min_time:.4f} s), {len(shaped)} members on the "
+            f"front of both families"
+        )
+        assembled = dataclasses.replace(assembled, message=message)
     done = time.perf_counter()
     timings = {
         "setup": setup - start,
         "swarm": swarm_done - setup,
         "refinement": refined - swarm_done if records else 0.0,
-        "selection": done - refined if records else done - swarm_done,
+        "selection": selected_at - refined if records else selected_at - swarm_done,
+        "shape": done - selected_at,
         "total": done - start,
     }
     front, selected = assembled.front, assembled.selected
@@ -124,7 +136,9 @@ def plan(
         message=assembled.message,
         front=front,
         selected=selected,
-        trajectory=problem.spline(front.intervals[selected]),
+        trajectory=(
+            problem.spline(front.intervals[selected]) if shaped is None else shaped.trajectory
+        ),
         metrics=assembled.metrics,
         history=archive.history,
         timings=timings,
@@ -136,6 +150,7 @@ def plan(
         refinements=records,
         swarm_front=None if swarm is None else swarm.front,
         swarm_metrics=None if swarm is None else swarm.metrics,
+        shape=shaped,
     )
 
 

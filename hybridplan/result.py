@@ -14,6 +14,7 @@ from .optimize.cmopso import History
 from .optimize.front import Front, Metrics, PlanStatus
 from .optimize.problem import Evaluation, TrajectoryProblem
 from .optimize.refine import Refinement
+from .optimize.shape.front import ShapeFront, Trajectory
 from .trajectory.spline import ViaPointSpline
 
 if TYPE_CHECKING:
@@ -40,13 +41,19 @@ class PlanResult:
     link boxes, obstacles, end conditions), ``config`` the configuration and ``problem`` the
     :class:`TrajectoryProblem` they made; :meth:`member` rebuilds any member of the front and
     :meth:`evaluate` checks members again exactly.
+
+    With shape freedom (``PlannerConfig(shape=...)``), ``shape`` is the front of both families
+    (:class:`hybridplan.optimize.shape.ShapeFront`: its ``members`` are trajectories, each
+    member's ``family`` says which) and ``trajectory`` is its selected member, which may be a
+    :class:`hybridplan.trajectory.steps.JerkStepTrajectory`; ``front``, ``selected``,
+    ``metrics`` and :meth:`member` stay those of the paper family.
     """
 
     status: PlanStatus
     message: str
     front: Front
     selected: int
-    trajectory: ViaPointSpline
+    trajectory: Trajectory
     metrics: Metrics
     history: History
     timings: dict[str, float]
@@ -58,6 +65,7 @@ class PlanResult:
     refinements: tuple[Refinement, ...] = ()
     swarm_front: Front | None = field(repr=False, default=None)
     swarm_metrics: Metrics | None = None
+    shape: ShapeFront | None = None
 
     @property
     def success(self) -> bool:

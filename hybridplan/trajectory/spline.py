@@ -316,6 +316,25 @@ def sample_count(duration: float, dt: float) -> int:
     return count + 1 + (duration - count * dt > 1e-9 * max(1.0, duration))
 
 
+def sample_times(duration: float, dt: float, max_samples: int = MAX_SAMPLES) -> np.ndarray:
+    """Every ``dt`` seconds from 0 with ``duration`` always the last; :class:`InvalidInput` when
+    that is more than ``max_samples`` times (each sample of a trajectory takes ``4 * dof + 1``
+    floats)."""
+    dt = check_number("dt", dt, 0.0, above=True, unit="seconds")
+    needed = sample_count(duration, dt)
+    if needed > max_samples:
+        raise InvalidInput(
+            f"sampling {duration:.6g} s every {dt:.6g} s gives {needed:,} samples, more "
+            f"than max_samples = {max_samples:,}"
+        )
+    count = int(math.floor(duration / dt + 1e-9))
+    t = np.arange(count + 1) * dt
+    if duration - t[-1] > 1e-9 * max(1.0, duration):
+        t = np.append(t, duration)
+    t[-1] = duration  # exactly, also when the grid lands within rounding of it
+    return t
+
+
 @dataclass(frozen=True)
 class TrajectorySamples:
     """A trajectory sampled on a uniform grid: ``t`` ``(k,)`` s, the rest ``(k, dof)`` SI."""
@@ -399,18 +418,7 @@ class ViaPointSpline:
         """Samples every ``dt`` seconds from 0, the end time always included; at most
         ``max_samples`` of them (:class:`InvalidInput` beyond: each takes ``4 * dof + 1``
         floats)."""
-        dt = check_number("dt", dt, 0.0, above=True, unit="seconds")
-        needed = sample_count(self.duration, dt)
-        if needed > max_samples:
-            raise InvalidInput(
-                f"sampling {self.duration:.6g} s every {dt:.6g} s gives {needed:,} samples, more "
-                f"than max_samples = {max_samples:,}"
-            )
-        count = int(math.floor(self.duration / dt + 1e-9))
-        t = np.arange(count + 1) * dt
-        if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
-            t = np.append(t, self.duration)
-        t[-1] = self.duration  # exactly, also when the grid lands within rounding of it
+        t = sample_times(self.duration, dt, max_samples)
         return TrajectorySamples(t, *(self(t, nu) for nu in range(4)))
 
     def to_bspline(self) -> BSpline:

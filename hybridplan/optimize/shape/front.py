@@ -1,0 +1,190 @@
+"""The front of both families: the paper family's members and the jerk-step family's solves.
+
+:func:`shape_front` takes the paper family's front (swarm, refined or not) and adds the richer
+family's: one minimum-time solve started from the paper front's fastest member, then
+``ShapeConfig.points`` jerk-minimising solves at time budgets spread evenly between that minimum
+and the paper front's longest duration, each started from the previous solution slowed down to
+its budget (a feasible start: slowing a motion keeps its path and lowers every derivative). Every
+solve is checked exactly (:meth:`StepProgram.finish`); the feasible ones and the paper front's
+feasible members are filtered together into one front, from which the fuzzy rule selects.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...config import ShapeConfig
+from ...errors import InvalidInput
+from ...trajectory.spline import ViaPointSpline
+from ...trajectory.steps import JerkStepTrajectory
+from ..front import Front
+from ..pareto import front_mask, fuzzy_select, hypervolume_2d
+from ..problem import TrajectoryProblem
+from ..refine.records import SolveOutcome
+from .program import Objective, StepProgram
+
+Trajectory = ViaPointSpline | JerkStepTrajectory
+
+
+class Family(enum.Enum):
+    """Which family a member of :class:`ShapeFront` comes from."""
+
+    PAPER = "paper"
+    """The paper's quintic B-spline with two virtual points (:class:`ViaPointSpline`)."""
+    JERK_STEP = "jerk-step"
+    """The jerk-step family (:class:`JerkStepTrajectory`)."""
+
+
+@dataclass(frozen=True)
+class ShapeSolve:
+    """One solve of the jerk-step family: what it minimised (``objective``, within ``budget``
+    s for the jerk), how it ended, whether its exactly checked result is feasible and joined
+    the candidates, its objectives (``nan`` without a usable point) and cost."""
+
+    objective: Objective
+    budget: float | None
+    outcome: SolveOutcome
+    feasible: bool
+    duration: float
+    jerk: float
+    iterations: int
+    seconds: float
+
+
+@dataclass(frozen=True)
+class ShapeFront:
+    """The front of both families, sorted by duration.
+
+    ``members`` are trajectories (each callable as ``member(t, nu)``, with ``duration``,
+    ``via_times`` and ``sample``), ``family`` says which family each comes from,
+    ``objectives`` ``(m, 2)`` (s, rad/s^3), ``membership`` the fuzzy membership and
+    ``selected`` the member the fuzzy rule picks. ``hypervolume`` is at the problem's reference
+    point, like the paper front's. ``min_time`` is the jerk-step family's minimum time,
+    ``paper_min_time`` the paper front's. ``solves`` records every solve, ``steps`` the steps per
+    segment, ``seconds`` the wall time (building the NLP included).
+    """
+
+    members: tuple[Trajectory, ...]
+    family: tuple[Family, ...]
+    objectives: np.ndarray
+    membership: np.ndarray
+    selected: int
+    hypervolume: float
+    min_time: float
+    paper_min_time: float
+    solves: tuple[ShapeSolve, ...]
+    steps: np.ndarray
+    seconds: float
+
+    def __len__(self) -> int:
+        return len(self.members)
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The selected member."""
+        return self.members[self.selected]
+
+
+def segment_steps(durations: np.ndarray, total: int) -> np.ndarray:
+    """``total`` steps shared among segments in proportion to their ``durations`` (largest
+    remainders first), at least 3 in the first and last segment (each holds a short end step)
+    and 1 in every other."""
+    floor = np.ones(len(durations), int)
+    floor[[0, -1]] = 3
+    spare = total - int(floor.sum())
+    if spare < 0:
+        raise InvalidInput(
+            f"shape steps = {total} is too few for {len(durations)} segments: at least "
+            f"{int(floor.sum())} are needed"
+        )
+    share = durations / durations.sum() * spare
+    counts = floor + np.floor(share).astype(int)
+    order = np.argsort(-(share - np.floor(share)), kind="stable")
+    counts[order[: total - int(counts.sum())]] += 1
+    return counts
+
+
+def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -> ShapeFront:
+    """The jerk-step family's solves and the paper front, filtered into one front."""
+    start = time.perf_counter()
+    if problem.collision is not None:
+        raise InvalidInput(
+            "shape freedom with obstacles is not available yet: plan with shape=None, or "
+            "without obstacles"
+        )
+    feasible = np.flatnonzero(paper.violation == 0)
+    pool = feasible if feasible.size else np.arange(len(paper))
+    fastest = problem.spline(paper.intervals[pool[np.argmin(paper.objectives[pool, 0])]])
+    n, dof = problem.via.shape
+    counts = segment_steps(np.diff(fastest.via_times), config.steps)
+    program = StepProgram(
+        problem.via,
+        problem.limits,
+        problem.boundary,
+        counts,
+        tolerance=config.tolerance_box(n, dof),
+    )
+    solves: list[ShapeSolve] = []
+    found: list[JerkStepTrajectory] = []
+
+    def record(objective: Objective, budget: float | None, x0: np.ndarray) -> None:
+        out = program.solve(x0, objective, budget)
+        traj = out.trajectory
+        solves.append(
+            ShapeSolve(
+                objective,
+                budget,
+                out.outcome,
+                out.feasible,
+                np.nan if traj is None else traj.duration,
+                np.nan if traj is None else traj.jerk_objective,
+                out.iterations,
+                out.seconds,
+            )
+        )
+        if traj is not None and out.feasible:
+            found.append(traj)
+
+    record(Objective.TIME, None, program.start(fastest))
+    longest = float(paper.objectives[pool, 0].max())
+    if found:
+        t_min = found[0].duration
+        previous = found[0]
+        for budget in np.linspace(t_min, max(longest, t_min), config.points + 1)[1:]:
+            x0 = program.start(previous.scaled(budget / previous.duration))
+            record(Objective.JERK, float(budget), x0)
+            if found[-1].duration <= budget * (1 + 1e-6):
+                previous = found[-1]
+    members: list[Trajectory] = [problem.spline(paper.intervals[i]) for i in feasible]
+    members += found
+    family = [Family.PAPER] * len(feasible) + [Family.JERK_STEP] * len(found)
+    cv = np.zeros(len(members))
+    if not members:
+        # Nothing feasible anywhere: the paper front's least violating member stands alone.
+        least = int(np.argmin(paper.violation))
+        members, family = [problem.spline(paper.intervals[least])], [Family.PAPER]
+        cv = paper.violation[[least]]
+    F = np.array([[m.duration, m.jerk_objective] for m in members])
+    order = np.lexsort((F[:, 1], F[:, 0]))
+    keep = order[front_mask(F[order], cv[order])]
+    F, cv = F[keep], cv[keep]
+    choice = fuzzy_select(F, cv)
+    steps_min = [s.duration for s in solves if s.feasible]
+    paper_min = float(paper.objectives[pool, 0].min())
+    return ShapeFront(
+        members=tuple(members[i] for i in keep),
+        family=tuple(family[i] for i in keep),
+        objectives=F,
+        membership=choice.membership,
+        selected=choice.index,
+        hypervolume=float(hypervolume_2d(F[cv == 0], problem.reference_point)) if np.any(cv == 0) else 0.0,
+        min_time=float(min(steps_min)) if steps_min else float("nan"),
+        paper_min_time=paper_min,
+        solves=tuple(solves),
+        steps=counts,
+        seconds=time.perf_counter() - start,
+    )

@@ -1,0 +1,292 @@
+"""The NLP of the jerk-step family: segment durations and the motion's shape, solved by Ipopt.
+
+Decision variables: the duration ``h_i`` of each segment between consecutive via-points, the
+state (position, velocity, acceleration) at every node and the constant jerk of every step
+(:class:`hybridplan.trajectory.steps.JerkStepTrajectory`). Segment ``i`` is cut into steps at
+fixed fractions of ``h_i`` (its ``grid``), so the variables are the durations and the shape, and
+the constraints are:
+
+- exact integration of the constant jerk from node to node (the only equality constraints);
+- jerk and acceleration limits as bounds on node variables: exact, since jerk is constant and
+  acceleration linear on a step; velocity and position at every node and the velocity also at
+  every step's midpoint (velocity is quadratic on a step; what is left between the samples is
+  caught by the exact check of :meth:`StepProgram.finish`);
+- via-points as bounds on their nodes: fixed, or inside a box of half-widths ``tolerance``
+  (the first and last always fixed); end velocity and acceleration fixed; with ``end_steps``
+  the first and last step hold the end jerk (a short step, ``END_FRACTION`` of its segment).
+
+The graph is built once per problem and reused for every start (members, anchors, budgets):
+only the start point and the time budget change between solves.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ...config import BoundaryConditions, Limits
+from ...trajectory.limits import limit_check
+from ...trajectory.steps import JerkStepTrajectory
+from ..problem import TIME_SCALE_MARGIN
+from ..refine.records import SolveOutcome
+
+# Keeps the square root of a joint's jerk integral differentiable where a joint never jerks.
+_RMS_FLOOR = 1e-12
+
+# The share of the first and last segment taken by the step that holds the end jerk.
+END_FRACTION = 0.005
+
+
+class Objective(enum.Enum):
+    """What a :class:`StepProgram` solve minimises."""
+
+    TIME = "time"
+    """The total duration."""
+    JERK = "jerk"
+    """The summed RMS jerk, with the total duration at most a budget."""
+
+
+@dataclass(frozen=True)
+class StepSolve:
+    """One solve: the exactly checked ``trajectory`` (``None`` when no usable point came back),
+    how it ended (``outcome``), whether it meets every limit (``feasible``), the time scale the
+    exact check applied (``scale`` >= 1, 1 when the solver's point already met every limit),
+    Ipopt's iterations and the wall ``seconds``."""
+
+    trajectory: JerkStepTrajectory | None
+    outcome: SolveOutcome
+    feasible: bool
+    scale: float
+    iterations: int
+    seconds: float
+
+
+def segment_grid(counts: np.ndarray, end_steps: bool) -> list[np.ndarray]:
+    """Per segment the step lengths as fractions of its duration: ``counts[i]`` equal steps,
+    with ``end_steps`` the first step of the first segment and the last of the last one
+    ``END_FRACTION`` long."""
+    grid = []
+    last = len(counts) - 1
+    for i, c in enumerate(counts):
+        short = (i == 0) + (i == last) if end_steps else 0
+        if c <= short:
+            raise ValueError(f"segment {i} needs more than {short} steps, got {c}")
+        w = np.full(int(c), (1.0 - short * END_FRACTION) / (c - short))
+        if end_steps and i == 0:
+            w[0] = END_FRACTION
+        if end_steps and i == last:
+            w[-1] = END_FRACTION
+        grid.append(w)
+    return grid
+
+
+def _bands(limits: Limits, dof: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(4, dof)`` lower and upper bands: position, velocity, acceleration, jerk."""
+    if limits.position is None:
+        pos = np.tile([[-np.inf], [np.inf]], (1, dof))
+    else:
+        pos = limits.position.T
+    rates = np.stack([limits.velocity, limits.acceleration, limits.jerk])
+    return np.vstack([pos[:1], -rates]), np.vstack([pos[1:], rates])
+
+
+class StepProgram:
+    """The jerk-step NLP through ``via`` within ``limits``, built once.
+
+    Parameters
+    ----------
+    via : (n, dof)
+    limits : Limits
+    boundary : BoundaryConditions
+    counts : (n - 1,) ints
+        Steps per segment.
+    end_steps : bool
+        Hold the end jerk on a short first and last step (the planner's family); without, the
+        end jerks are free (the yardstick of :mod:`hybridplan.optimize.transcription`).
+    tolerance : (n, dof), optional
+        Half-widths of the box each via-point may be passed in (zero rows at both ends).
+    tol : float
+        Ipopt's tolerance.
+    """
+
+    def __init__(
+        self,
+        via: np.ndarray,
+        limits: Limits,
+        boundary: BoundaryConditions,
+        counts: np.ndarray,
+        *,
+        end_steps: bool = True,
+        tolerance: np.ndarray | None = None,
+        tol: float = 1e-9,
+        max_iter: int = 3000,
+    ) -> None:
+        n, dof = via.shape
+        self.via, self.limits, self.dof = via, limits, dof
+        self.grid = segment_grid(np.asarray(counts, int), end_steps)
+        self.counts = np.array([len(w) for w in self.grid])
+        k = int(self.counts.sum())
+        self.k = k
+        self.via_index = np.concatenate([[0], np.cumsum(self.counts)])
+        self.owner = np.repeat(np.arange(n - 1), self.counts)
+        self.fraction = np.concatenate(self.grid)
+        self.lower, self.upper = _bands(limits, dof)
+
+        h = ca.SX.sym("h", n - 1)
+        q = ca.SX.sym("q", dof, k + 1)
+        v = ca.SX.sym("v", dof, k + 1)
+        a = ca.SX.sym("a", dof, k + 1)
+        j = ca.SX.sym("j", dof, k)
+        budget = ca.SX.sym("budget")
+        # Step lengths: a fixed fraction of their segment's duration.
+        pick = np.zeros((n - 1, k))
+        pick[self.owner, np.arange(k)] = self.fraction
+        step = ca.mtimes(h.T, ca.DM(pick))  # (1, K)
+        dt = ca.repmat(step, dof, 1)
+        q0, v0, a0 = q[:, :-1], v[:, :-1], a[:, :-1]
+        dynamics = ca.vertcat(
+            ca.vec(q[:, 1:] - (q0 + dt * (v0 + dt * (a0 / 2 + dt * j / 6)))),
+            ca.vec(v[:, 1:] - (v0 + dt * (a0 + dt * j / 2))),
+            ca.vec(a[:, 1:] - (a0 + dt * j)),
+        )
+        midpoint = ca.vec(v0 + dt * (a0 / 2 + dt * j / 8))
+        total = ca.sum1(h)
+        x = ca.vertcat(h, ca.vec(q), ca.vec(v), ca.vec(a), ca.vec(j))
+        self._sizes = [n - 1, dof * (k + 1), dof * (k + 1), dof * (k + 1), dof * k]
+
+        vel = np.tile(limits.velocity, k)
+        g = ca.vertcat(dynamics, midpoint)
+        lbg = np.concatenate([np.zeros(dynamics.numel()), -vel])
+        ubg = np.concatenate([np.zeros(dynamics.numel()), vel])
+        integral = ca.mtimes(j * j, step.T)  # (dof, 1): int jerk^2 per joint
+        # Each joint's jerk integral as its own variable (tied by an equality): the square root
+        # of the integral itself would couple all steps of a joint in a dense Hessian block.
+        energy = ca.SX.sym("energy", dof)
+        rms = ca.sqrt(energy / total + _RMS_FLOOR)
+        options = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.tol": tol,
+            "ipopt.max_iter": max_iter,
+        }
+        self._time = ca.nlpsol("steps_time", "ipopt", {"x": x, "f": total, "g": g}, options)
+        self._jerk = ca.nlpsol(
+            "steps_jerk",
+            "ipopt",
+            {
+                "x": ca.vertcat(x, energy),
+                "f": ca.sum1(rms),
+                "g": ca.vertcat(g, total - budget, energy - integral),
+                "p": budget,
+            },
+            options,
+        )
+        self._g = (lbg, ubg)
+        self._bounds(via, boundary.as_array(dof), end_steps, tolerance)
+
+    def _bounds(
+        self, via: np.ndarray, ends: np.ndarray, end_steps: bool, tolerance: np.ndarray | None
+    ) -> None:
+        n, dof, k = via.shape[0], self.dof, self.k
+        lo = [np.tile(self.lower[r][:, None], (1, k + 1)) for r in range(3)]
+        hi = [np.tile(self.upper[r][:, None], (1, k + 1)) for r in range(3)]
+        width = np.zeros_like(via) if tolerance is None else tolerance
+        for i, node in enumerate(self.via_index):
+            lo[0][:, node] = via[i] - width[i]
+            hi[0][:, node] = via[i] + width[i]
+        for side, node in ((0, 0), (1, k)):
+            for r in (1, 2):
+                lo[r][:, node] = hi[r][:, node] = ends[side, r - 1]
+        jlo = np.tile(self.lower[3][:, None], (1, k))
+        jhi = np.tile(self.upper[3][:, None], (1, k))
+        if end_steps:
+            for side, step in ((0, 0), (1, k - 1)):
+                jlo[:, step] = jhi[:, step] = ends[side, 2]
+        # Segments at least a millisecond: the step fractions stay well defined.
+        self.lbx = np.concatenate([np.full(n - 1, 1e-3)] + [b.ravel(order="F") for b in lo + [jlo]])
+        self.ubx = np.concatenate(
+            [np.full(n - 1, np.inf)] + [b.ravel(order="F") for b in hi + [jhi]]
+        )
+
+    def node_times(self, via_times: np.ndarray) -> np.ndarray:
+        """``(K + 1,)`` node times for via-points passed at ``via_times``."""
+        seg = np.diff(via_times)
+        steps = seg[self.owner] * self.fraction
+        return np.concatenate([[via_times[0]], via_times[0] + np.cumsum(steps)])
+
+    def start(self, trajectory: object) -> np.ndarray:
+        """A start point from any trajectory through the same via-points that is callable as
+        ``trajectory(t, nu)`` and has ``via_times`` (a paper-family member, a jerk-step motion):
+        its states sampled at the nodes, the jerk of each step from the acceleration's change,
+        clipped to the jerk bounds."""
+        via_times = np.asarray(trajectory.via_times, float)  # type: ignore[attr-defined]
+        times = self.node_times(via_times)
+        times = np.clip(times, 0.0, via_times[-1])
+        states = [np.asarray(trajectory(times, nu)) for nu in range(3)]  # type: ignore[operator]
+        jerk = np.diff(states[2], axis=0) / np.diff(times)[:, None]
+        x0 = np.concatenate(
+            [np.diff(via_times)] + [s.T.ravel(order="F") for s in states] + [jerk.T.ravel(order="F")]
+        )
+        return np.clip(x0, self.lbx, self.ubx)
+
+    def unpack(self, x: np.ndarray) -> JerkStepTrajectory:
+        """The motion of a variable vector ``x``."""
+        parts = np.split(x, np.cumsum(self._sizes)[:-1])
+        h = parts[0]
+        k, dof = self.k, self.dof
+        pos, vel, acc = (p.reshape(k + 1, dof) for p in parts[1:4])
+        jerk = parts[4].reshape(k, dof)
+        times = self.node_times(np.concatenate([[0.0], np.cumsum(h)]))
+        return JerkStepTrajectory(times, pos, vel, acc, jerk, self.via_index.copy())
+
+    def solve(self, x0: np.ndarray, objective: Objective, budget: float | None = None) -> StepSolve:
+        """Minimise ``objective`` from ``x0`` (with :attr:`Objective.JERK`, the total time at most
+        ``budget`` s), then :meth:`finish`."""
+        lbg, ubg = self._g
+        start = time.perf_counter()
+        if objective is Objective.TIME:
+            sol = self._time(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=lbg, ubg=ubg)
+            stats = self._time.stats()
+        else:
+            if budget is None:
+                raise ValueError("a jerk solve needs a time budget")
+            start_motion = self.unpack(x0)
+            energy0 = start_motion.jerk_rms**2 * start_motion.duration
+            dof = self.dof
+            sol = self._jerk(
+                x0=np.concatenate([x0, energy0]),
+                p=budget,
+                lbx=np.concatenate([self.lbx, np.zeros(dof)]),
+                ubx=np.concatenate([self.ubx, np.full(dof, np.inf)]),
+                lbg=np.concatenate([lbg, [-np.inf], np.zeros(dof)]),
+                ubg=np.concatenate([ubg, [0.0], np.zeros(dof)]),
+            )
+            stats = self._jerk.stats()
+        seconds = time.perf_counter() - start
+        x = np.asarray(sol["x"]).ravel()[: self.lbx.size]
+        if not np.all(np.isfinite(x)):
+            return StepSolve(None, SolveOutcome.NO_USABLE_POINT, False, 1.0, 0, seconds)
+        outcome = SolveOutcome.CONVERGED if stats["success"] else SolveOutcome.SOLVER_FAILED
+        traj, feasible, scale = self.finish(self.unpack(x))
+        return StepSolve(traj, outcome, feasible, scale, int(stats["iter_count"]), seconds)
+
+    def finish(self, trajectory: JerkStepTrajectory) -> tuple[JerkStepTrajectory, bool, float]:
+        """The exact check (:func:`limit_check` on every step): a motion that exceeds a
+        velocity, acceleration or jerk limit anywhere (the solver's tolerance, the velocity
+        between the samples) is slowed down by the exact time scale plus a margin, which keeps
+        its path and via-points; one that leaves the position band is reported infeasible."""
+        check = limit_check(
+            trajectory.coeffs[None], trajectory.spans[None], self.lower, self.upper
+        )
+        if check.excess[0, 0].max() > 0 or not np.isfinite(check.time_scale[0]):
+            return trajectory, False, 1.0
+        scale = float(check.time_scale[0])
+        if scale <= 1.0:
+            return trajectory, True, 1.0
+        factor = scale * (1.0 + max(TIME_SCALE_MARGIN, 2.0 * float(check.time_scale_error[0])))
+        return trajectory.scaled(factor), True, factor
