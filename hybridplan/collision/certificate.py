@@ -36,6 +36,22 @@ _FIRST_GRID = 64.0
 _FIRST_GRID_MAX = 64
 _BERNSTEIN_4 = bernstein_matrix(4)  # the velocity (in x) of a quintic span is a quartic
 
+
+@dataclass(frozen=True)
+class Fine:
+    """Where the certificate resolves further than the geometry's resolution: an interval whose
+    bound is below ``below`` (m) is bisected until the arm moves at most ``resolution`` (m) on
+    it. The true minimum on an interval lies between its bound and its smaller end sample, at
+    most half the motion apart, so the certificate is then within ``resolution / 2`` of the
+    true clearance wherever that is below ``below``."""
+
+    below: float = 0.01
+    resolution: float = 0.002
+
+
+# What the jerk-step family's certificates use: within 1 mm of the true clearance below 1 cm.
+FINE = Fine()
+
 Frames = tuple[np.ndarray, np.ndarray]
 
 
@@ -93,6 +109,7 @@ def clearance(
     coeffs: np.ndarray,
     spans: np.ndarray,
     stop_above: float | np.ndarray = np.inf,
+    fine: Fine | None = None,
 ) -> Clearance:
     """Certified clearance of a batch of piecewise-quintic trajectories.
 
@@ -107,6 +124,8 @@ def clearance(
         An interval is no longer refined once its bound exceeds this (the swarm only needs
         to know that a trajectory clears the margin). ``inf`` refines every interval that
         could hold the minimum down to ``resolution``.
+    fine : Fine, optional
+        Resolve small clearances further (``None``: the geometry's resolution everywhere).
     """
     m, n_spans = coeffs.shape[:2]
     stop_above = np.broadcast_to(np.asarray(stop_above, float), (m,))
@@ -156,7 +175,10 @@ def clearance(
         # Settled: the bound clears the stop level, cannot beat the best sample (so it does
         # not decide the minimum), or the interval is already as fine as the resolution; or a
         # sample of the trajectory is already below a finite stop level.
-        settled = (bound > stop_above[ic]) | (bound >= best[ic]) | (motion <= geometry.resolution)
+        fine_enough = motion <= geometry.resolution
+        if fine is not None:
+            fine_enough &= (bound >= fine.below) | (motion <= fine.resolution)
+        settled = (bound > stop_above[ic]) | (bound >= best[ic]) | fine_enough
         settled |= np.isfinite(stop_above[ic]) & (best[ic] <= stop_above[ic])
         np.minimum.at(certified, ic[settled], bound[settled])
         keep = ~settled

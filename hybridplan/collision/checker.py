@@ -240,10 +240,14 @@ class CollisionChecker:
     # ------------------------------------------------------------------ over the motion
 
     def clearance(
-        self, coeffs: np.ndarray, spans: np.ndarray, stop_above: float | np.ndarray = np.inf
+        self,
+        coeffs: np.ndarray,
+        spans: np.ndarray,
+        stop_above: float | np.ndarray = np.inf,
+        fine: certificate.Fine | None = None,
     ) -> Clearance:
         """Certified clearance of a batch of trajectories: :func:`.certificate.clearance`."""
-        return certificate.clearance(self, coeffs, spans, stop_above)
+        return certificate.clearance(self, coeffs, spans, stop_above, fine)
 
     def pair_profiles(self, coeffs: np.ndarray, spacing: float, cap: float) -> Profiles:
         """Every link-obstacle pair's distance along one trajectory:

@@ -25,6 +25,7 @@ from ..front import Front
 from ..pareto import front_mask, fuzzy_select, hypervolume_2d
 from ..problem import TrajectoryProblem
 from ..refine.records import SolveOutcome
+from .exchange import StepExchange
 from .program import Objective, StepProgram
 
 Trajectory = ViaPointSpline | JerkStepTrajectory
@@ -43,7 +44,9 @@ class Family(enum.Enum):
 class ShapeSolve:
     """One solve of the jerk-step family: what it minimised (``objective``, within ``budget``
     s for the jerk), how it ended, whether its exactly checked result is feasible and joined
-    the candidates, its objectives (``nan`` without a usable point) and cost."""
+    the candidates, its objectives (``nan`` without a usable point), its certified clearance
+    (m, ``inf`` without obstacles) and cost (Ipopt iterations of the last round, exchange
+    rounds, wall seconds)."""
 
     objective: Objective
     budget: float | None
@@ -51,7 +54,9 @@ class ShapeSolve:
     feasible: bool
     duration: float
     jerk: float
+    clearance: float
     iterations: int
+    rounds: int
     seconds: float
 
 
@@ -61,16 +66,22 @@ class ShapeFront:
 
     ``members`` are trajectories (each callable as ``member(t, nu)``, with ``duration``,
     ``via_times`` and ``sample``), ``family`` says which family each comes from,
-    ``objectives`` ``(m, 2)`` (s, rad/s^3), ``membership`` the fuzzy membership and
-    ``selected`` the member the fuzzy rule picks. ``hypervolume`` is at the problem's reference
+    ``objectives`` ``(m, 2)`` (s, rad/s^3), ``violation`` ``(m,)`` (zero: only feasible
+    members join, unless nothing is feasible, when the paper front's least violating member
+    stands alone), ``clearance`` ``(m,)`` the certified clearance (m, ``inf`` without
+    obstacles), ``membership`` the fuzzy membership and ``selected`` the member the fuzzy rule
+    picks. ``hypervolume`` is at the problem's reference
     point, like the paper front's. ``min_time`` is the jerk-step family's minimum time,
-    ``paper_min_time`` the paper front's. ``solves`` records every solve, ``steps`` the steps per
+    ``paper_min_time`` the paper front's (both ``nan`` when that family has no feasible
+    member). ``solves`` records every solve, ``steps`` the steps per
     segment, ``seconds`` the wall time (building the NLP included).
     """
 
     members: tuple[Trajectory, ...]
     family: tuple[Family, ...]
     objectives: np.ndarray
+    violation: np.ndarray
+    clearance: np.ndarray
     membership: np.ndarray
     selected: int
     hypervolume: float
@@ -111,16 +122,16 @@ def segment_steps(durations: np.ndarray, total: int) -> np.ndarray:
 def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -> ShapeFront:
     """The jerk-step family's solves and the paper front, filtered into one front."""
     start = time.perf_counter()
-    if problem.collision is not None:
-        raise InvalidInput(
-            "shape freedom with obstacles is not available yet: plan with shape=None, or "
-            "without obstacles"
-        )
     feasible = np.flatnonzero(paper.violation == 0)
-    pool = feasible if feasible.size else np.arange(len(paper))
-    fastest = problem.spline(paper.intervals[pool[np.argmin(paper.objectives[pool, 0])]])
+    if feasible.size:
+        starts = [int(feasible[np.argmin(paper.objectives[feasible, 0])])]
+    else:
+        # Nothing feasible in the paper family (an obstacle on the path): bend its fastest and
+        # its least violating member, and keep the faster repair.
+        starts = sorted({int(np.argmin(paper.objectives[:, 0])), int(np.argmin(paper.violation))})
+    first = problem.spline(paper.intervals[starts[0]])
     n, dof = problem.via.shape
-    counts = segment_steps(np.diff(fastest.via_times), config.steps)
+    counts = segment_steps(np.diff(first.via_times), config.steps)
     program = StepProgram(
         problem.via,
         problem.limits,
@@ -128,62 +139,72 @@ def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -
         counts,
         tolerance=config.tolerance_box(n, dof),
     )
+    exchange = StepExchange(program, problem)
     solves: list[ShapeSolve] = []
-    found: list[JerkStepTrajectory] = []
+    found: list[tuple[JerkStepTrajectory, float]] = []
 
     def record(objective: Objective, budget: float | None, x0: np.ndarray) -> None:
-        out = program.solve(x0, objective, budget)
+        attempt = exchange.solve(x0, objective, budget)
+        out = attempt.solve
         traj = out.trajectory
         solves.append(
             ShapeSolve(
                 objective,
                 budget,
                 out.outcome,
-                out.feasible,
+                attempt.feasible,
                 np.nan if traj is None else traj.duration,
                 np.nan if traj is None else traj.jerk_objective,
+                attempt.clearance,
                 out.iterations,
-                out.seconds,
+                attempt.rounds,
+                attempt.seconds,
             )
         )
-        if traj is not None and out.feasible:
-            found.append(traj)
+        if traj is not None and attempt.feasible:
+            found.append((traj, attempt.clearance))
 
-    record(Objective.TIME, None, program.start(fastest))
-    longest = float(paper.objectives[pool, 0].max())
+    for index in starts:
+        record(Objective.TIME, None, program.start(problem.spline(paper.intervals[index])))
+    longest = float(paper.objectives[feasible if feasible.size else starts, 0].max())
     if found:
-        t_min = found[0].duration
-        previous = found[0]
+        previous = min(found, key=lambda f: f[0].duration)[0]
+        t_min = previous.duration
         for budget in np.linspace(t_min, max(longest, t_min), config.points + 1)[1:]:
             x0 = program.start(previous.scaled(budget / previous.duration))
+            before = len(found)
             record(Objective.JERK, float(budget), x0)
-            if found[-1].duration <= budget * (1 + 1e-6):
-                previous = found[-1]
+            if len(found) > before and found[-1][0].duration <= budget * (1 + 1e-6):
+                previous = found[-1][0]
     members: list[Trajectory] = [problem.spline(paper.intervals[i]) for i in feasible]
-    members += found
+    members += [f[0] for f in found]
     family = [Family.PAPER] * len(feasible) + [Family.JERK_STEP] * len(found)
+    clearance = np.concatenate([paper.clearance[feasible], [f[1] for f in found]])
     cv = np.zeros(len(members))
     if not members:
         # Nothing feasible anywhere: the paper front's least violating member stands alone.
         least = int(np.argmin(paper.violation))
         members, family = [problem.spline(paper.intervals[least])], [Family.PAPER]
-        cv = paper.violation[[least]]
+        cv, clearance = paper.violation[[least]], paper.clearance[[least]]
     F = np.array([[m.duration, m.jerk_objective] for m in members])
     order = np.lexsort((F[:, 1], F[:, 0]))
     keep = order[front_mask(F[order], cv[order])]
     F, cv = F[keep], cv[keep]
     choice = fuzzy_select(F, cv)
     steps_min = [s.duration for s in solves if s.feasible]
-    paper_min = float(paper.objectives[pool, 0].min())
+    ok = cv == 0
+    paper_pool = feasible if feasible.size else np.arange(len(paper))
     return ShapeFront(
         members=tuple(members[i] for i in keep),
         family=tuple(family[i] for i in keep),
         objectives=F,
+        violation=cv,
+        clearance=clearance[keep],
         membership=choice.membership,
         selected=choice.index,
-        hypervolume=float(hypervolume_2d(F[cv == 0], problem.reference_point)) if np.any(cv == 0) else 0.0,
+        hypervolume=float(hypervolume_2d(F[ok], problem.reference_point)) if ok.any() else 0.0,
         min_time=float(min(steps_min)) if steps_min else float("nan"),
-        paper_min_time=paper_min,
+        paper_min_time=float(paper.objectives[paper_pool, 0].min()) if feasible.size else float("nan"),
         solves=tuple(solves),
         steps=counts,
         seconds=time.perf_counter() - start,

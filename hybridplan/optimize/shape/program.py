@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import enum
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -34,6 +34,8 @@ from ...trajectory.steps import JerkStepTrajectory
 from ..problem import TIME_SCALE_MARGIN
 from ..refine.records import SolveOutcome
 
+# The time budget of a minimum-time solve: no motion comes near it.
+_NO_BUDGET = 1e12
 # Keeps the square root of a joint's jerk integral differentiable where a joint never jerks.
 _RMS_FLOOR = 1e-12
 
@@ -55,7 +57,8 @@ class StepSolve:
     """One solve: the exactly checked ``trajectory`` (``None`` when no usable point came back),
     how it ended (``outcome``), whether it meets every limit (``feasible``), the time scale the
     exact check applied (``scale`` >= 1, 1 when the solver's point already met every limit),
-    Ipopt's iterations and the wall ``seconds``."""
+    Ipopt's iterations, the wall ``seconds`` and the solver's point ``x`` (a start for the
+    next solve)."""
 
     trajectory: JerkStepTrajectory | None
     outcome: SolveOutcome
@@ -63,6 +66,19 @@ class StepSolve:
     scale: float
     iterations: int
     seconds: float
+    x: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class DistanceRows:
+    """Linearised distance constraints of a :class:`StepProgram`: row ``i`` holds the
+    configuration at local coordinate ``x[i]`` of step ``step[i]``. Its constraint is
+    ``normal[i] . q + offset[i] >= 0`` with ``normal`` ``(P, dof)`` and ``offset`` ``(P,)``
+    passed at each solve (:meth:`StepProgram.solve`), the structure fixed when the rows are
+    set (:meth:`StepProgram.use_rows`)."""
+
+    step: np.ndarray
+    x: np.ndarray
 
 
 def segment_grid(counts: np.ndarray, end_steps: bool) -> list[np.ndarray]:
@@ -159,35 +175,73 @@ class StepProgram:
         self._sizes = [n - 1, dof * (k + 1), dof * (k + 1), dof * (k + 1), dof * k]
 
         vel = np.tile(limits.velocity, k)
-        g = ca.vertcat(dynamics, midpoint)
-        lbg = np.concatenate([np.zeros(dynamics.numel()), -vel])
-        ubg = np.concatenate([np.zeros(dynamics.numel()), vel])
+        self._x, self._budget, self._total = x, budget, total
+        self._g = ca.vertcat(dynamics, midpoint)
+        self._lbg = np.concatenate([np.zeros(dynamics.numel()), -vel])
+        self._ubg = np.concatenate([np.zeros(dynamics.numel()), vel])
+        self._states = (q, v, a, j, step)
         integral = ca.mtimes(j * j, step.T)  # (dof, 1): int jerk^2 per joint
         # Each joint's jerk integral as its own variable (tied by an equality): the square root
         # of the integral itself would couple all steps of a joint in a dense Hessian block.
         energy = ca.SX.sym("energy", dof)
-        rms = ca.sqrt(energy / total + _RMS_FLOOR)
-        options = {
+        self._energy, self._integral = energy, integral
+        self._rms = ca.sqrt(energy / total + _RMS_FLOOR)
+        self._options = {
             "ipopt.print_level": 0,
             "print_time": False,
             "ipopt.sb": "yes",
             "ipopt.tol": tol,
             "ipopt.max_iter": max_iter,
         }
-        self._time = ca.nlpsol("steps_time", "ipopt", {"x": x, "f": total, "g": g}, options)
-        self._jerk = ca.nlpsol(
-            "steps_jerk",
-            "ipopt",
-            {
-                "x": ca.vertcat(x, energy),
-                "f": ca.sum1(rms),
-                "g": ca.vertcat(g, total - budget, energy - integral),
-                "p": budget,
-            },
-            options,
-        )
-        self._g = (lbg, ubg)
+        self._solver_cache: tuple[ca.Function, np.ndarray, np.ndarray] | None = None
+        self._rows: DistanceRows | None = None
         self._bounds(via, boundary.as_array(dof), end_steps, tolerance)
+
+    def configurations(self, step: np.ndarray, x: np.ndarray) -> ca.SX:
+        """The joint positions at local coordinates ``x`` of steps ``step`` (both ``(P,)``) as
+        expressions of the variables, ``(dof, P)``."""
+        q, v, a, j, length = self._states
+        cols = step.tolist()
+        s = ca.repmat(length[:, cols] * ca.DM(x[None, :]), self.dof, 1)
+        return q[:, cols] + s * (v[:, cols] + s * (a[:, cols] / 2 + s * j[:, cols] / 6))
+
+    def use_rows(self, rows: DistanceRows | None) -> None:
+        """Constrain linearised distances at ``rows`` in every later solve (``None``: none)."""
+        self._rows = rows
+        self._solver_cache = None
+
+    def _solver(self) -> tuple[ca.Function, np.ndarray, np.ndarray]:
+        """The nlpsol with the current distance rows and its ``g`` bounds, built once per set
+        of rows for both objectives: it minimises ``w_time T + w_jerk S2`` with the total time
+        at most the budget, the weights and the budget parameters (then each row's normal and
+        offset)."""
+        if self._solver_cache is not None:
+            return self._solver_cache
+        g, lbg, ubg = self._g, self._lbg, self._ubg
+        rows = self._rows
+        weights = ca.SX.sym("weights", 2)
+        p = [weights, self._budget]
+        if rows is not None:
+            count = rows.step.size
+            normal = ca.SX.sym("normal", self.dof, count)
+            offset = ca.SX.sym("offset", 1, count)
+            value = ca.sum1(normal * self.configurations(rows.step, rows.x)) + offset
+            g = ca.vertcat(g, value.T)
+            lbg = np.concatenate([lbg, np.zeros(count)])
+            ubg = np.concatenate([ubg, np.full(count, np.inf)])
+            p += [ca.vec(normal), offset.T]
+        g = ca.vertcat(g, self._total - self._budget, self._energy - self._integral)
+        lbg = np.concatenate([lbg, [-np.inf], np.zeros(self.dof)])
+        ubg = np.concatenate([ubg, [0.0], np.zeros(self.dof)])
+        nlp = {
+            "x": ca.vertcat(self._x, self._energy),
+            "f": weights[0] * self._total + weights[1] * ca.sum1(self._rms),
+            "g": g,
+            "p": ca.vertcat(*p),
+        }
+        solver = ca.nlpsol("steps", "ipopt", nlp, self._options)
+        self._solver_cache = (solver, lbg, ubg)
+        return self._solver_cache
 
     def _bounds(
         self, via: np.ndarray, ends: np.ndarray, end_steps: bool, tolerance: np.ndarray | None
@@ -244,36 +298,46 @@ class StepProgram:
         times = self.node_times(np.concatenate([[0.0], np.cumsum(h)]))
         return JerkStepTrajectory(times, pos, vel, acc, jerk, self.via_index.copy())
 
-    def solve(self, x0: np.ndarray, objective: Objective, budget: float | None = None) -> StepSolve:
+    def solve(
+        self,
+        x0: np.ndarray,
+        objective: Objective,
+        budget: float | None = None,
+        linearised: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> StepSolve:
         """Minimise ``objective`` from ``x0`` (with :attr:`Objective.JERK`, the total time at most
-        ``budget`` s), then :meth:`finish`."""
-        lbg, ubg = self._g
+        ``budget`` s), with the distance rows' ``linearised`` normals ``(P, dof)`` and offsets
+        ``(P,)`` when rows are set, then :meth:`finish`."""
+        solver, lbg, ubg = self._solver()
+        if objective is Objective.JERK and budget is None:
+            raise ValueError("a jerk solve needs a time budget")
+        weights = [1.0, 0.0] if objective is Objective.TIME else [0.0, 1.0]
+        # No budget for the time: a bound far beyond any motion.
+        p = [np.array(weights + [_NO_BUDGET if budget is None else budget])]
+        if self._rows is not None:
+            if linearised is None:
+                raise ValueError("distance rows are set: their linearisation is needed")
+            p += [linearised[0].ravel(), linearised[1]]
+        start_motion = self.unpack(x0)
+        energy0 = start_motion.jerk_rms**2 * start_motion.duration
+        dof = self.dof
         start = time.perf_counter()
-        if objective is Objective.TIME:
-            sol = self._time(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=lbg, ubg=ubg)
-            stats = self._time.stats()
-        else:
-            if budget is None:
-                raise ValueError("a jerk solve needs a time budget")
-            start_motion = self.unpack(x0)
-            energy0 = start_motion.jerk_rms**2 * start_motion.duration
-            dof = self.dof
-            sol = self._jerk(
-                x0=np.concatenate([x0, energy0]),
-                p=budget,
-                lbx=np.concatenate([self.lbx, np.zeros(dof)]),
-                ubx=np.concatenate([self.ubx, np.full(dof, np.inf)]),
-                lbg=np.concatenate([lbg, [-np.inf], np.zeros(dof)]),
-                ubg=np.concatenate([ubg, [0.0], np.zeros(dof)]),
-            )
-            stats = self._jerk.stats()
+        sol = solver(
+            x0=np.concatenate([x0, energy0]),
+            p=np.concatenate(p),
+            lbx=np.concatenate([self.lbx, np.zeros(dof)]),
+            ubx=np.concatenate([self.ubx, np.full(dof, np.inf)]),
+            lbg=lbg,
+            ubg=ubg,
+        )
+        stats = solver.stats()
         seconds = time.perf_counter() - start
         x = np.asarray(sol["x"]).ravel()[: self.lbx.size]
         if not np.all(np.isfinite(x)):
-            return StepSolve(None, SolveOutcome.NO_USABLE_POINT, False, 1.0, 0, seconds)
+            return StepSolve(None, SolveOutcome.NO_USABLE_POINT, False, 1.0, 0, seconds, x0)
         outcome = SolveOutcome.CONVERGED if stats["success"] else SolveOutcome.SOLVER_FAILED
         traj, feasible, scale = self.finish(self.unpack(x))
-        return StepSolve(traj, outcome, feasible, scale, int(stats["iter_count"]), seconds)
+        return StepSolve(traj, outcome, feasible, scale, int(stats["iter_count"]), seconds, x)
 
     def finish(self, trajectory: JerkStepTrajectory) -> tuple[JerkStepTrajectory, bool, float]:
         """The exact check (:func:`limit_check` on every step): a motion that exceeds a
