@@ -14,10 +14,10 @@ from .errors import InvalidInput
 from .execution.workers import Workers, check_executor, workers
 from .inputs import PlanInputs
 from .optimize import cmopso
-from .optimize.front import AssembledFront, assemble
+from .optimize.front import AssembledFront, PlanStatus, assemble
 from .optimize.problem import TrajectoryProblem
 from .optimize.refine import Refinement, Refiner, refine_front
-from .optimize.shape.front import shape_front
+from .optimize.shape.front import ShapeFront, shape_front
 from .result import PlanResult
 from .robot import Robot
 from .trajectory.spline import batch_bytes
@@ -115,12 +115,11 @@ def plan(
     shaped = None
     if config.shape is not None:
         shaped = shape_front(problem, config.shape, assembled.front)
-        message = (
-            f"{assembled.message}; shape freedom: minimum time {shaped.min_time:.4f} s "
-            f"(paper family {shaped.paper_min_time:.4f} s), {len(shaped)} members on the "
-            f"front of both families"
+        assembled = dataclasses.replace(
+            assembled,
+            status=PlanStatus.OK if np.any(shaped.violation == 0) else assembled.status,
+            message=f"paper family: {assembled.message}; {_shape_summary(shaped)}",
         )
-        assembled = dataclasses.replace(assembled, message=message)
     done = time.perf_counter()
     timings = {
         "setup": setup - start,
@@ -143,7 +142,9 @@ def plan(
         history=archive.history,
         timings=timings,
         evaluations=archive.evaluations,
-        clearance=float(front.clearance[selected]),
+        clearance=float(
+            front.clearance[selected] if shaped is None else shaped.clearance[shaped.selected]
+        ),
         inputs=inputs,
         config=config,
         problem=problem,
@@ -152,6 +153,23 @@ def plan(
         swarm_metrics=None if swarm is None else swarm.metrics,
         shape=shaped,
     )
+
+
+def _shape_summary(shaped: ShapeFront) -> str:
+    """One clause for the plan's message: both families' minimum times and the selection."""
+
+    def seconds(value: float) -> str:
+        return f"{value:.4f} s" if np.isfinite(value) else "none feasible"
+
+    text = (
+        f"shape freedom: minimum time {seconds(shaped.min_time)} (paper family "
+        f"{seconds(shaped.paper_min_time)}), {len(shaped)} members on the front of both families"
+    )
+    if shaped.violation[shaped.selected] == 0:
+        T, S2 = shaped.objectives[shaped.selected]
+        family = shaped.family[shaped.selected].value
+        text += f", selected T = {T:.4g} s, S2 = {S2:.4g} rad/s^3 ({family} family)"
+    return text
 
 
 def _executor(config: PlannerConfig, executor: object) -> object:

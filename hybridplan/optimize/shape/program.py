@@ -100,7 +100,7 @@ def segment_grid(counts: np.ndarray, end_steps: bool) -> list[np.ndarray]:
     return grid
 
 
-def _bands(limits: Limits, dof: int) -> tuple[np.ndarray, np.ndarray]:
+def bands(limits: Limits, dof: int) -> tuple[np.ndarray, np.ndarray]:
     """``(4, dof)`` lower and upper bands: position, velocity, acceleration, jerk."""
     if limits.position is None:
         pos = np.tile([[-np.inf], [np.inf]], (1, dof))
@@ -150,7 +150,7 @@ class StepProgram:
         self.via_index = np.concatenate([[0], np.cumsum(self.counts)])
         self.owner = np.repeat(np.arange(n - 1), self.counts)
         self.fraction = np.concatenate(self.grid)
-        self.lower, self.upper = _bands(limits, dof)
+        self.lower, self.upper = bands(limits, dof)
 
         h = ca.SX.sym("h", n - 1)
         q = ca.SX.sym("q", dof, k + 1)
@@ -159,9 +159,8 @@ class StepProgram:
         j = ca.SX.sym("j", dof, k)
         budget = ca.SX.sym("budget")
         # Step lengths: a fixed fraction of their segment's duration.
-        pick = np.zeros((n - 1, k))
-        pick[self.owner, np.arange(k)] = self.fraction
-        step = ca.mtimes(h.T, ca.DM(pick))  # (1, K)
+        # (1, K), each step depending on its own segment's duration only.
+        step = h[self.owner.tolist()].T * ca.DM(self.fraction[None, :])
         dt = ca.repmat(step, dof, 1)
         q0, v0, a0 = q[:, :-1], v[:, :-1], a[:, :-1]
         dynamics = ca.vertcat(
@@ -180,12 +179,15 @@ class StepProgram:
         self._lbg = np.concatenate([np.zeros(dynamics.numel()), -vel])
         self._ubg = np.concatenate([np.zeros(dynamics.numel()), vel])
         self._states = (q, v, a, j, step)
-        integral = ca.mtimes(j * j, step.T)  # (dof, 1): int jerk^2 per joint
-        # Each joint's jerk integral as its own variable (tied by an equality): the square root
-        # of the integral itself would couple all steps of a joint in a dense Hessian block.
-        energy = ca.SX.sym("energy", dof)
-        self._energy, self._integral = energy, integral
-        self._rms = ca.sqrt(energy / total + _RMS_FLOOR)
+        # Each joint's running jerk integral as one more state per node (e_0 = 0, e_{k+1} =
+        # e_k + j_k^2 dt_k): a sum over all steps in one constraint row makes CasADi's Hessian
+        # several times slower to build (4.1 s against 0.8 s at 300 steps).
+        running = ca.SX.sym("energy", dof, k + 1)
+        self._energy = running
+        self._energy_dynamics = ca.vec(running[:, 1:] - (running[:, :-1] + dt * j * j))
+        energy = running[:, k]
+        # fmax: an iterate may hold a slightly negative running integral; the root stays real.
+        self._rms = ca.sqrt(ca.fmax(energy, 0.0) / total + _RMS_FLOOR)
         self._options = {
             "ipopt.print_level": 0,
             "print_time": False,
@@ -230,11 +232,11 @@ class StepProgram:
             lbg = np.concatenate([lbg, np.zeros(count)])
             ubg = np.concatenate([ubg, np.full(count, np.inf)])
             p += [ca.vec(normal), offset.T]
-        g = ca.vertcat(g, self._total - self._budget, self._energy - self._integral)
-        lbg = np.concatenate([lbg, [-np.inf], np.zeros(self.dof)])
-        ubg = np.concatenate([ubg, [0.0], np.zeros(self.dof)])
+        g = ca.vertcat(g, self._total - self._budget, self._energy_dynamics)
+        lbg = np.concatenate([lbg, [-np.inf], np.zeros(self._energy_dynamics.numel())])
+        ubg = np.concatenate([ubg, [0.0], np.zeros(self._energy_dynamics.numel())])
         nlp = {
-            "x": ca.vertcat(self._x, self._energy),
+            "x": ca.vertcat(self._x, ca.vec(self._energy)),
             "f": weights[0] * self._total + weights[1] * ca.sum1(self._rms),
             "g": g,
             "p": ca.vertcat(*p),
@@ -319,14 +321,18 @@ class StepProgram:
                 raise ValueError("distance rows are set: their linearisation is needed")
             p += [linearised[0].ravel(), linearised[1]]
         start_motion = self.unpack(x0)
-        energy0 = start_motion.jerk_rms**2 * start_motion.duration
-        dof = self.dof
+        running = np.cumsum(start_motion.jerk**2 * start_motion.spans[:, None], axis=0)
+        energy0 = np.vstack([np.zeros((1, self.dof)), running]).ravel()  # column-major (dof, K+1)
+        # e_0 = 0; the rest unbounded (a sum of squares needs no bound, and a bound at the
+        # first, jerk-free step would sit degenerate at zero).
+        e_low, e_high = np.zeros(energy0.size), np.zeros(energy0.size)
+        e_low[self.dof :], e_high[self.dof :] = -np.inf, np.inf
         start = time.perf_counter()
         sol = solver(
             x0=np.concatenate([x0, energy0]),
             p=np.concatenate(p),
-            lbx=np.concatenate([self.lbx, np.zeros(dof)]),
-            ubx=np.concatenate([self.ubx, np.full(dof, np.inf)]),
+            lbx=np.concatenate([self.lbx, e_low]),
+            ubx=np.concatenate([self.ubx, e_high]),
             lbg=lbg,
             ubg=ubg,
         )
