@@ -2,7 +2,8 @@
 
 A quintic B-spline through the via-points (Zhang & Shi, Robotica 2021), exact kinematic limits, a
 constrained multi-objective particle swarm over the time intervals, an optional Ipopt refinement of
-its members, and Pareto tools to measure the front and pick one trajectory.
+its members, optional shape freedom (the jerk-step family, whose shape between via-points is
+free), and Pareto tools to measure the front and pick one trajectory.
 
 The subpackages follow the pipeline: :mod:`.robot` (kinematics, link boxes) ->
 :mod:`.trajectory` (the spline, exact limits) -> :mod:`.collision` (obstacles, certified
@@ -13,12 +14,20 @@ clearance) -> :mod:`.optimize` (problem, swarm, Pareto tools, refinement) -> :mo
 
 from . import paper
 from .collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sphere, Union
-from .config import BoundaryConditions, Limits, PlannerConfig, RefineConfig, SwarmConfig
+from .config import (
+    BoundaryConditions,
+    Limits,
+    PlannerConfig,
+    RefineConfig,
+    ShapeConfig,
+    SwarmConfig,
+)
 from .errors import HybridplanError, InvalidInput, NotSupportedYet, OutputFailed, PlanningFailed
 from .execution.many import TaskResult, plan_many
 from .inputs import PlanInputs
 from .io import Scenario, ScenarioError, load_scenario, parse_scenario
 from .optimize import Evaluation, Front, History, Metrics, PlanStatus, TrajectoryProblem
+from .optimize.shape import Family, ShapeFront, ShapeSolve, jerk_limited_min_time
 from .optimize.refine import (
     ReferenceFront,
     Refinement,
@@ -31,7 +40,7 @@ from .optimize.refine import (
 from .planner import plan
 from .result import PlanResult
 from .robot import LinkBox, Robot, puma560
-from .trajectory import TrajectorySamples, ViaPointSpline
+from .trajectory import JerkStepTrajectory, TrajectorySamples, ViaPointSpline
 
 __version__ = "0.1.0"
 
@@ -46,10 +55,12 @@ __all__ = [
     "Sphere",
     "Union",
     "Evaluation",
+    "Family",
     "Front",
     "History",
     "HybridplanError",
     "InvalidInput",
+    "JerkStepTrajectory",
     "Limits",
     "Metrics",
     "NotSupportedYet",
@@ -68,12 +79,16 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SolveKind",
+    "ShapeConfig",
+    "ShapeFront",
+    "ShapeSolve",
     "SolveOutcome",
     "SwarmConfig",
     "TaskResult",
     "TrajectoryProblem",
     "TrajectorySamples",
     "ViaPointSpline",
+    "jerk_limited_min_time",
     "load_scenario",
     "paper",
     "parse_scenario",

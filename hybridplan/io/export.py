@@ -29,10 +29,13 @@ import numpy as np
 
 from .._validation import check_int
 from ..collision.shapes import Obstacle, Union
+from ..config import BoundaryConditions
 from ..errors import InvalidInput
 from ..inputs import PlanInputs
+from ..optimize.shape.front import ShapeFront
 from ..result import PlanResult
 from ..trajectory.spline import ViaPointSpline, sample_count
+from ..trajectory.steps import JerkStepTrajectory
 
 __all__ = [
     "MAX_CSV_ROWS",
@@ -98,7 +101,7 @@ def _positive(name: str, value: object, unit: str) -> float:
 
 
 def joint_trajectory(
-    trajectory: ViaPointSpline,
+    trajectory: ViaPointSpline | JerkStepTrajectory,
     joint_names: Sequence[str],
     dt: float = 0.01,
     max_points: int = MAX_CSV_ROWS,
@@ -107,7 +110,7 @@ def joint_trajectory(
 
     Parameters
     ----------
-    trajectory : ViaPointSpline
+    trajectory : ViaPointSpline or JerkStepTrajectory
     joint_names : sequence of dof str
         For example ``Robot.joint_names``.
     dt : float
@@ -157,7 +160,7 @@ def joint_trajectory(
 
 
 def samples_table(
-    trajectory: ViaPointSpline,
+    trajectory: ViaPointSpline | JerkStepTrajectory,
     rate_hz: float = 1000.0,
     units: str = "rad",
     joint_names: Sequence[str] | None = None,
@@ -205,7 +208,7 @@ def samples_table(
 
 def write_csv(
     path: str | os.PathLike[str],
-    trajectory: ViaPointSpline,
+    trajectory: ViaPointSpline | JerkStepTrajectory,
     rate_hz: float = 1000.0,
     units: str = "rad",
     joint_names: Sequence[str] | None = None,
@@ -328,6 +331,77 @@ def inputs_dict(inputs: PlanInputs) -> dict:
     }
 
 
+def trajectory_dict(trajectory: ViaPointSpline | JerkStepTrajectory) -> dict:
+    """One trajectory of either family as JSON-ready types, with ``family`` (``"paper"`` or
+    ``"jerk-step"``), ``via`` (n, dof) rad (where the via-points are passed), ``via_times``,
+    ``duration`` and ``jerk_rms`` per joint, and what rebuilds it
+    (:func:`trajectory_from_dict`): for the paper family ``mode``, ``intervals`` (the decision
+    vector) and ``times`` (with the virtual points); for the jerk-step family the node
+    ``times``, the ``position``, ``velocity``, ``acceleration`` at every node (K + 1, dof), the
+    ``jerk`` of every step (K, dof) and the ``via_index`` of every via-point's node."""
+    common = {
+        "via": _jsonable(trajectory.via),
+        "via_times": _jsonable(trajectory.via_times),
+        "duration": float(trajectory.duration),
+        "jerk_rms": _jsonable(trajectory.jerk_rms),
+    }
+    if isinstance(trajectory, JerkStepTrajectory):
+        return {
+            "family": "jerk-step",
+            **common,
+            "times": _jsonable(trajectory.times),
+            "position": _jsonable(trajectory.position),
+            "velocity": _jsonable(trajectory.velocity),
+            "acceleration": _jsonable(trajectory.acceleration),
+            "jerk": _jsonable(trajectory.jerk),
+            "via_index": _jsonable(trajectory.via_index),
+        }
+    return {
+        "family": "paper",
+        **common,
+        "mode": trajectory.mode,
+        "intervals": _jsonable(trajectory.decision),
+        "times": _jsonable(trajectory.times),
+    }
+
+
+def trajectory_from_dict(
+    data: dict, boundary: BoundaryConditions | None = None
+) -> ViaPointSpline | JerkStepTrajectory:
+    """The trajectory :func:`trajectory_dict` wrote (``result.json``'s ``trajectory`` and every
+    member of ``shape.members``), rebuilt to be sampled again. A paper-family member with end
+    conditions other than zero needs its ``boundary`` (``result.json``'s ``inputs``)."""
+    family = data.get("family", "paper")
+    if family == "jerk-step":
+        arrays = {
+            key: np.asarray(data[key], dtype=float)
+            for key in ("times", "position", "velocity", "acceleration", "jerk")
+        }
+        return JerkStepTrajectory(**arrays, via_index=np.asarray(data["via_index"], dtype=int))
+    if family != "paper":
+        raise InvalidInput(f"trajectory family must be 'paper' or 'jerk-step', got {family!r}")
+    return ViaPointSpline(data["via"], data["intervals"], data["mode"], boundary)
+
+
+def _shape_dict(shape: ShapeFront) -> dict:
+    """The front of both families: every member in full (:func:`trajectory_dict`)."""
+    return {
+        "family": [f.value for f in shape.family],
+        "objectives": _jsonable(shape.objectives),
+        "violation": _jsonable(shape.violation),
+        "clearance": _jsonable(shape.clearance),
+        "membership": _jsonable(shape.membership),
+        "selected": int(shape.selected),
+        "hypervolume": float(shape.hypervolume),
+        "min_time": _jsonable(shape.min_time),
+        "paper_min_time": _jsonable(shape.paper_min_time),
+        "steps": _jsonable(shape.steps),
+        "seconds": float(shape.seconds),
+        "solves": [_jsonable(solve) for solve in shape.solves],
+        "members": [trajectory_dict(m) for m in shape.members],
+    }
+
+
 def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) -> dict:
     """A :class:`PlanResult` as JSON-ready built-in types (strict JSON: no NaN or Infinity).
 
@@ -338,12 +412,12 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
     Keys: ``status`` (``"ok"``, ``"infeasible"`` or ``"colliding"``), ``success``, ``message``,
     ``front`` (``intervals`` (m, n_h), ``objectives`` (m, 2), ``violation``, ``membership``,
     ``clearance``), ``selected``, ``seed``, ``evaluations``, ``clearance`` (the selected
-    member's), ``trajectory`` (the selected one: ``joint_names``, ``via`` (n, dof) rad,
-    ``mode``, ``intervals`` (the decision vector), ``times`` with the virtual points,
-    ``via_times``, ``duration``, ``jerk_rms`` per joint), ``metrics`` (every field of
+    member's), ``trajectory`` (the selected one: ``joint_names`` and :func:`trajectory_dict`;
+    with shape freedom it may be of the jerk-step family), ``metrics`` (every field of
     :class:`Metrics`), ``history``, ``timings`` (s), ``refinements`` (every field of each
     :class:`hybridplan.optimize.refine.Refinement`), ``swarm_front`` (its objectives, or
-    ``None`` without refinement), ``swarm_metrics``, ``inputs`` (:func:`inputs_dict`),
+    ``None`` without refinement), ``swarm_metrics``, ``shape`` (with shape freedom, the front of
+    both families with every member in full, ``None`` otherwise), ``inputs`` (:func:`inputs_dict`),
     ``config`` (the :class:`PlannerConfig`) and ``versions``. ``joint_names`` defaults to the
     robot's.
     """
@@ -360,16 +434,7 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
         "seed": _jsonable(result.seed),
         "evaluations": int(result.evaluations),
         "clearance": _jsonable(result.clearance),
-        "trajectory": {
-            "joint_names": names,
-            "via": _jsonable(trajectory.via),
-            "mode": trajectory.mode,
-            "intervals": _jsonable(trajectory.decision),
-            "times": _jsonable(trajectory.times),
-            "via_times": _jsonable(trajectory.via_times),
-            "duration": float(trajectory.duration),
-            "jerk_rms": _jsonable(trajectory.jerk_rms),
-        },
+        "trajectory": {"joint_names": names, **trajectory_dict(trajectory)},
         "metrics": _jsonable(result.metrics),
         "history": _jsonable(result.history),
         "timings": _jsonable(dict(result.timings)),
@@ -378,6 +443,7 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
             None if swarm_front is None else {"objectives": _jsonable(swarm_front.objectives)}
         ),
         "swarm_metrics": _jsonable(result.swarm_metrics),
+        "shape": None if result.shape is None else _shape_dict(result.shape),
         "inputs": inputs_dict(result.inputs),
         "config": _jsonable(result.config, lenient=True),
         "versions": versions(),

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..collision.shapes import Box, Capsule, Cylinder, Sphere
-from ..config import Limits, PlannerConfig, RefineConfig, SwarmConfig
+from ..config import Limits, PlannerConfig, RefineConfig, ShapeConfig, SwarmConfig
 from ..robot import LinkBox, Robot, puma560, ur5, urdf_link_boxes
 from .reader import KeyReader, ScenarioError, describe
 
@@ -170,7 +170,7 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
     scale = np.where(robot.prismatic | (units != "deg"), 1.0, math.pi / 180)
     limits = _limits(r, top["limits"], robot, scale)
     via = _via(r, top["via"], robot, scale, limits, units)
-    config = _planner(r, top.get("planner", {}))
+    config = _planner(r, top.get("planner", {}), scale, via.shape[0] - 2)
     obstacles = _obstacles(r, top.get("obstacles", []))
     if "links" in top:
         robot = robot.with_links(_links(r, top["links"], robot))
@@ -359,15 +359,50 @@ def _via(
     return via
 
 
-def _planner(r: KeyReader, value: object) -> PlannerConfig:
-    defaults = {f.name: f.default for f in fields(PlannerConfig) if f.name != "swarm"}
-    allowed = ("swarm", *defaults)
+def _shape(r: KeyReader, value: object, scale: np.ndarray, inner: int) -> ShapeConfig:
+    """``[planner.shape]``: ``steps``, ``points`` and ``tolerance`` in the scenario's units (one
+    number, one per intermediate via-point, or one list per intermediate via-point with one
+    number per joint), stored per via-point and joint (``(inner, dof)``) in radians (metres
+    for prismatic joints)."""
+    key = "planner.shape"
+    t = r.table(key, value, ("steps", "points", "tolerance"))
+    kwargs: dict[str, object] = {}
+    for k in ("steps", "points"):
+        if k in t:
+            kwargs[k] = r.like(f"{key}.{k}", t[k], getattr(ShapeConfig, k))
+    if "tolerance" in t:
+        tol = t["tolerance"]
+        if isinstance(tol, list) and tol and isinstance(tol[0], list):
+            if len(tol) != inner:
+                raise r.error(
+                    f"{key}.tolerance",
+                    f"expected {inner} lists (one per intermediate via-point), found {len(tol)}",
+                )
+            rows = [
+                r.numbers(f"{key}.tolerance[{i}]", row, scale.size, "(one per joint)")
+                for i, row in enumerate(tol)
+            ]
+            kwargs["tolerance"] = np.array(rows) * scale
+        elif isinstance(tol, list):
+            values = r.numbers(f"{key}.tolerance", tol, inner, "(one per intermediate via-point)")
+            kwargs["tolerance"] = np.asarray(values)[:, None] * scale
+        else:
+            kwargs["tolerance"] = np.full((inner, scale.size), r.number(f"{key}.tolerance", tol))
+            kwargs["tolerance"] = kwargs["tolerance"] * scale
+    return r.build(key, ShapeConfig, **kwargs)
+
+
+def _planner(r: KeyReader, value: object, scale: np.ndarray, inner: int) -> PlannerConfig:
+    defaults = {f.name: f.default for f in fields(PlannerConfig) if f.name not in ("swarm", "shape")}
+    allowed = ("swarm", "shape", *defaults)
     t = r.table("planner", value, allowed)
     kwargs: dict[str, object] = {}
     for k, v in t.items():
         key = f"planner.{k}"
         if k == "swarm":
             kwargs[k] = r.dataclass_table(key, v, SwarmConfig)
+        elif k == "shape":
+            kwargs[k] = _shape(r, v, scale, inner)
         elif k == "interval_bounds":
             kwargs[k] = tuple(r.numbers(key, v, 2, "(low, high) in seconds", positive=True))
         elif k == "refine":

@@ -1,6 +1,7 @@
 """The paper's benchmark (Zhang & Shi 2021, section 5), and what its reproduction scripts share.
 
-- :mod:`.data`: via-points and limits as published (degrees), our obstacle scenes.
+- :mod:`.data`: via-points and limits as published (degrees), our obstacle scenes and the
+  blocked-path scenes of shape freedom.
 - :mod:`.reproduce`: the scripts' run options and configuration, text tables, summaries.
 """
 
@@ -12,6 +13,7 @@ from .data import (
     SCENE_C_END_DEG,
     VELOCITY_DEG,
     VIA_DEG,
+    blocked_scene,
     limits,
     obstacle_scene,
     via,
@@ -25,6 +27,7 @@ __all__ = [
     "SCENE_C_END_DEG",
     "VELOCITY_DEG",
     "VIA_DEG",
+    "blocked_scene",
     "limits",
     "obstacle_scene",
     "via",

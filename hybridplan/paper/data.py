@@ -70,3 +70,28 @@ def obstacle_scene(name: str) -> tuple[np.ndarray, tuple]:
     if name not in scenes:
         raise InvalidInput(f"scene must be one of {sorted(scenes)}, got {name!r}")
     return scenes[name]
+
+
+def blocked_scene(name: str) -> tuple[np.ndarray, tuple]:
+    """Via-points (rad) and obstacles of three scenes where timing alone finds nothing: an
+    obstacle on the path of every member of the paper family, so that only shape freedom
+    (``PlannerConfig(shape=...)``) plans them.
+
+    - ``"sphere"``: radius 4 cm where the wrist passes at 80 % of the fastest obstacle-free
+      trajectory, 4.4 mm from the wrist box at via-point 2;
+    - ``"near-via"``: radius 2.6 cm by the forearm's path 0.47 s before via-point 2, 5.7 mm
+      from the forearm at that via configuration;
+    - ``"mid-segment"``: radius 5 cm where the wrist passes in the middle of the segment from
+      via-point 1 to via-point 2, at least 3.6 cm from every via configuration.
+
+    ``benchmarks/bench_shape.py`` plans all three; the tests check that the paper family alone
+    finds no collision-free member.
+    """
+    scenes = {
+        "sphere": Sphere(radius=0.04, center=np.array([-0.084, -0.256, 0.553])),
+        "near-via": Sphere(radius=0.026, center=np.array([-0.381, -0.396, 0.308])),
+        "mid-segment": Sphere(radius=0.05, center=np.array([-0.105, -0.319, 0.026])),
+    }
+    if name not in scenes:
+        raise InvalidInput(f"blocked scene must be one of {sorted(scenes)}, got {name!r}")
+    return via(), (scenes[name],)

@@ -4,13 +4,17 @@
 - :mod:`.symbolic`: the same construction as CasADi expressions of the intervals.
 - :mod:`.polynomial`: derivatives, evaluation and Bernstein bounds of stacked span polynomials.
 - :mod:`.limits`: exact extrema, limit excess and time scale of piecewise quintics, vectorised.
+- :mod:`.steps`: the jerk-step family (piecewise-constant jerk through the via-points), the
+  richer family of shape freedom.
 """
 
 from .limits import Extrema, LimitCheck, critical_points, extrema, limit_check
 from .spline import TrajectorySamples, ViaPointSpline, build_batch, n_intervals
+from .steps import JerkStepTrajectory
 
 __all__ = [
     "Extrema",
+    "JerkStepTrajectory",
     "LimitCheck",
     "TrajectorySamples",
     "ViaPointSpline",

@@ -32,9 +32,15 @@ _SAMPLES_PER_RESOLUTION = 4
 _NEAR = 0.05
 # Steps either side of a near one that are constrained too (the path moves between solves).
 _SPREAD = 6
+# The most a round asks a row's distance to grow (m).
+PUSH = 0.02
 # The first target sits this many collision resolutions above the margin.
 _CLEARANCE_BACKOFF = 0.1
 MAX_ROUNDS = 12
+# An attempt whose certified clearance grew less than _STALL_GAIN (m) over the last
+# _STALL_ROUNDS rounds while still short of the margin is given up.
+_STALL_ROUNDS = 2
+_STALL_GAIN = 0.002
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,7 @@ class StepExchange:
         motion = program.unpack(x0)
         clearance = float("nan")
         out: StepSolve | None = None
+        history: list[float] = []
         for round_ in range(1, MAX_ROUNDS + 1):
             self._near(motion)
             out = program.solve(x, objective, budget, self._linearise(motion))
@@ -92,6 +99,12 @@ class StepExchange:
             clearance = self.certify(out.trajectory)
             if out.feasible and clearance >= self.margin:
                 return Attempt(out, clearance, True, round_, seconds)
+            history.append(clearance)
+            if len(history) > _STALL_ROUNDS and (
+                history[-1] - history[-1 - _STALL_ROUNDS] < _STALL_GAIN
+            ):
+                # Still colliding and no longer getting clearer: fail now, not after every round.
+                return Attempt(out, clearance, False, round_, seconds)
             motion = program.unpack(out.x)
             if clearance < self.margin and self._linearised_clear(motion):
                 # Clear at every linearised point, yet not certified: aim higher.
@@ -135,11 +148,15 @@ class StepExchange:
         return Q, d, grad
 
     def _linearise(self, motion: JerkStepTrajectory) -> tuple[np.ndarray, np.ndarray] | None:
-        """Normals and offsets of ``d(q0) + grad . (q - q0) >= target`` at every row."""
+        """Normals and offsets of ``d(q0) + grad . (q - q0) >= goal`` at every row, the goal
+        the target, or :data:`PUSH` beyond the row's distance where that is deeper: a
+        linearisation holds near its point only, so a deep collision is pushed out over several
+        rounds rather than in one step it would not describe."""
         if self._rows is None:
             return None
         Q, d, grad = self._distances(motion)
-        return grad, d - np.einsum("ij,ij->i", grad, Q) - self.target
+        goal = np.minimum(self.target, d + PUSH)
+        return grad, d - np.einsum("ij,ij->i", grad, Q) - goal
 
     def _linearised_clear(self, motion: JerkStepTrajectory) -> bool:
         """Whether every row of ``motion`` clears the target (to a micrometre)."""

@@ -166,7 +166,8 @@ def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -
 
     for index in starts:
         record(Objective.TIME, None, program.start(problem.spline(paper.intervals[index])))
-    longest = float(paper.objectives[feasible if feasible.size else starts, 0].max())
+    # The budgets reach the paper front's longest duration (its feasible members', else all).
+    longest = float(paper.objectives[feasible if feasible.size else slice(None), 0].max())
     if found:
         previous = min(found, key=lambda f: f[0].duration)[0]
         t_min = previous.duration

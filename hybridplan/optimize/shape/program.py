@@ -125,8 +125,8 @@ class StepProgram:
         end jerks are free (the yardstick of :mod:`hybridplan.optimize.transcription`).
     tolerance : (n, dof), optional
         Half-widths of the box each via-point may be passed in (zero rows at both ends).
-    tol : float
-        Ipopt's tolerance.
+    tol, max_iter, max_seconds : float, int, float
+        Ipopt's tolerance, iteration limit and wall-time limit per solve.
     """
 
     def __init__(
@@ -139,7 +139,8 @@ class StepProgram:
         end_steps: bool = True,
         tolerance: np.ndarray | None = None,
         tol: float = 1e-9,
-        max_iter: int = 3000,
+        max_iter: int = 500,
+        max_seconds: float = 10.0,
     ) -> None:
         n, dof = via.shape
         self.via, self.limits, self.dof = via, limits, dof
@@ -194,6 +195,7 @@ class StepProgram:
             "ipopt.sb": "yes",
             "ipopt.tol": tol,
             "ipopt.max_iter": max_iter,
+            "ipopt.max_wall_time": max_seconds,
         }
         self._solver_cache: tuple[ca.Function, np.ndarray, np.ndarray] | None = None
         self._rows: DistanceRows | None = None
