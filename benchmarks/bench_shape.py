@@ -14,12 +14,12 @@ limits, zero end velocity, acceleration and jerk). Cases:
 
 - the paper benchmark (Table IV), no obstacles (targets: min time <= 7.70 s, run <= 5 s, the
   front of both families dominating the paper front, every member passing the dense check);
-- three blocked-path scenes where timing alone finds nothing (:func:`hybridplan.paper.blocked_scene`):
-  the issue's sphere, one near a via configuration, one in the middle of a segment (targets: a
-  certified collision-free front, run <= 15 s, the certificate within 1 mm of the true clearance
-  wherever that is below 1 cm: the true clearance measured by exact distances at 2e4 samples
-  and again around the lowest minima);
-- the 16-waypoint path: equal-time samples of the paper family's fastest trajectory (target: min
+- three blocked-path scenes where timing alone finds nothing
+  (:func:`hybridplan.paper.blocked_scene`): the issue's sphere, one near a via configuration,
+  one in the middle of a segment (targets: a certified collision-free front, run <= 15 s, the
+  certificate within 1 mm of the true clearance wherever that is below 1 cm: the true clearance
+  measured by exact distances at 2e4 samples and again around the lowest minima); - the
+  16-waypoint path: equal-time samples of the paper family's fastest trajectory (target: min
   time within 5 % of its limit, run <= 10 s).
 
 Prints medians; not a test.

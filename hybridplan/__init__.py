@@ -27,7 +27,6 @@ from .execution.many import TaskResult, plan_many
 from .inputs import PlanInputs
 from .io import Scenario, ScenarioError, load_scenario, parse_scenario
 from .optimize import Evaluation, Front, History, Metrics, PlanStatus, TrajectoryProblem
-from .optimize.shape import Family, ShapeFront, ShapeSolve, jerk_limited_min_time
 from .optimize.refine import (
     ReferenceFront,
     Refinement,
@@ -37,6 +36,7 @@ from .optimize.refine import (
     SolveOutcome,
     reference_front,
 )
+from .optimize.shape import Family, ShapeFront, ShapeSolve, jerk_limited_min_time
 from .planner import plan
 from .result import PlanResult
 from .robot import LinkBox, Robot, puma560

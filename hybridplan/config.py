@@ -317,7 +317,10 @@ class ShapeConfig:
         object.__setattr__(
             self,
             "tolerance",
-            float(tol) if tol.ndim == 0 else tuple(map(tuple, tol.tolist())) if tol.ndim == 2
+            float(tol)
+            if tol.ndim == 0
+            else tuple(map(tuple, tol.tolist()))
+            if tol.ndim == 2
             else tuple(tol.tolist()),
         )
 

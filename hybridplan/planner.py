@@ -17,7 +17,7 @@ from .optimize import cmopso
 from .optimize.front import AssembledFront, PlanStatus, assemble
 from .optimize.problem import TrajectoryProblem
 from .optimize.refine import Refinement, Refiner, refine_front
-from .optimize.shape.front import ShapeFront, shape_front
+from .optimize.shape.front import ShapeFront, ShapeSolve, shape_front
 from .result import PlanResult
 from .robot import Robot
 from .trajectory.spline import batch_bytes
@@ -34,6 +34,7 @@ def plan(
     executor: object = None,
     callback: Callable[[cmopso.IterationInfo], None] | None = None,
     refine_callback: Callable[[Refinement], None] | None = None,
+    shape_callback: Callable[[ShapeSolve], None] | None = None,
 ) -> PlanResult:
     """Plan a time-jerk Pareto front through joint-space via-points and select one trajectory.
 
@@ -64,6 +65,9 @@ def plan(
     refine_callback : callable, optional
         With refinement on, called with each :class:`hybridplan.optimize.refine.Refinement` as
         its solve ends (progress on long runs: with obstacles a solve takes about a second).
+    shape_callback : callable, optional
+        With shape freedom, called with each :class:`hybridplan.optimize.shape.ShapeSolve` as it
+        ends.
 
     Returns
     -------
@@ -78,6 +82,7 @@ def plan(
         raise InvalidInput(f"config must be a PlannerConfig, got {type(config).__name__}")
     check_callable("callback", callback)
     check_callable("refine_callback", refine_callback)
+    check_callable("shape_callback", shape_callback)
     run_on = _executor(config, executor)
     # PlanInputs checks and normalises what plan() accepts (array_like via, robot and boundary
     # None for the defaults, any obstacle sequence); its fields are typed as stored.
@@ -114,7 +119,7 @@ def plan(
     selected_at = time.perf_counter()
     shaped = None
     if config.shape is not None:
-        shaped = shape_front(problem, config.shape, assembled.front)
+        shaped = shape_front(problem, config.shape, assembled.front, shape_callback)
         assembled = dataclasses.replace(
             assembled,
             status=PlanStatus.OK if np.any(shaped.violation == 0) else assembled.status,

@@ -8,6 +8,7 @@ place together once every one of them is complete.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -21,6 +22,7 @@ from ..io import export
 from ..io.outputs import OutputFolder
 from ..io.scenario import Scenario
 from ..optimize.refine import Refinement
+from ..optimize.shape import ShapeFront, ShapeSolve
 from ..planner import plan
 from ..result import PlanResult
 from ..robot import puma560
@@ -58,6 +60,8 @@ class _Progress:
         self._swarm = tqdm(
             total=config.swarm.iterations + 1, desc="swarm", unit="it", disable=self._disable
         )
+        self._shape_total = None if config.shape is None else config.shape.points + 1
+        self._shape: tqdm | None = None
         refine = config.refinement
         # How many members the swarm leaves is known only once it ends: count without a total.
         self._expected = 1 if refine is not None and refine.members == "selected" else None
@@ -74,10 +78,21 @@ class _Progress:
             )
         self._refine.update(1)
 
+    def shaped(self, record: ShapeSolve) -> None:
+        if self._shape is None:
+            self._swarm.close()
+            if self._refine is not None:
+                self._refine.close()
+            self._shape = tqdm(
+                total=self._shape_total, desc="shape", unit="solve", disable=self._disable
+            )
+        self._shape.update(1)
+
     def close(self) -> None:
         self._swarm.close()
-        if self._refine is not None:
-            self._refine.close()
+        for bar in (self._refine, self._shape):
+            if bar is not None:
+                bar.close()
 
 
 def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
@@ -85,7 +100,9 @@ def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
         (
             "front.png",
             (lambda: plotting.plot_refinement(result))
-            if result.swarm_front is not None
+            if result.swarm_front is not None and result.shape is None
+            else (lambda: plotting.plot_shape_front(result, deg=deg))
+            if result.shape is not None
             else (lambda: plotting.plot_front(result.front, result.selected, deg=deg)),
         ),
         (
@@ -144,6 +161,7 @@ def _plan(scenario: Scenario, quiet: bool) -> PlanResult:
             **scenario.plan_arguments(),
             callback=progress.swarm,
             refine_callback=progress.refined,
+            shape_callback=progress.shaped,
         )
     finally:
         progress.close()
@@ -179,6 +197,18 @@ def write_outputs(
         return folder.commit()
 
 
+def _both_families(shape: ShapeFront, seconds: float) -> str:
+    """The minimum times of both families side by side."""
+
+    def value(t: float) -> str:
+        return f"{t:.4f} s" if math.isfinite(t) else "none feasible"
+
+    return (
+        f"minimum time: paper family {value(shape.paper_min_time)}, jerk-step family "
+        f"{value(shape.min_time)} (shape freedom, {len(shape.solves)} solves in {seconds:.2f} s)"
+    )
+
+
 def run(scenario: Scenario, out: Path, options: RunOptions | None = None) -> int:
     """Plan ``scenario``, write the outputs into ``out`` and return the exit code."""
     options = RunOptions() if options is None else options
@@ -193,12 +223,14 @@ def run(scenario: Scenario, out: Path, options: RunOptions | None = None) -> int
         complain(f"{scenario.name}: {result.message}")
         return 1
     if not options.quiet:
-        T, S2 = result.front.objectives[result.selected]
+        T, S2 = result.trajectory.duration, result.trajectory.jerk_objective
         swarm, refinement = result.timings["swarm"], result.timings["refinement"]
-        say(
+        lines = [
             f"{scenario.name}: {result.message}",
             f"selected: T = {T:.4f} s, S2 = {S2:.4g} rad/s^3; front of {len(result.front)}; "
             f"swarm {swarm:.2f} s, refinement {refinement:.2f} s",
-            *(f"wrote {path}" for path in written),
-        )
+        ]
+        if result.shape is not None:
+            lines.append(_both_families(result.shape, result.timings["shape"]))
+        say(*lines, *(f"wrote {path}" for path in written))
     return 0

@@ -393,7 +393,9 @@ def _shape(r: KeyReader, value: object, scale: np.ndarray, inner: int) -> ShapeC
 
 
 def _planner(r: KeyReader, value: object, scale: np.ndarray, inner: int) -> PlannerConfig:
-    defaults = {f.name: f.default for f in fields(PlannerConfig) if f.name not in ("swarm", "shape")}
+    defaults = {
+        f.name: f.default for f in fields(PlannerConfig) if f.name not in ("swarm", "shape")
+    }
     allowed = ("swarm", "shape", *defaults)
     t = r.table("planner", value, allowed)
     kwargs: dict[str, object] = {}

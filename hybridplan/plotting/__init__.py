@@ -15,7 +15,8 @@ Lines carry a ``gid`` so callers and tests can tell them apart without looking a
 ``"history"``; in the obstacle figures also ``"cartesian"``, ``"path"``, ``"obstacle"``, ``"arm"``,
 ``"clearance"``, ``"minimum"``, ``"certified"``, ``"margin"`` and ``"collision-zone"``.
 
-- :mod:`.fronts`: fronts, the refinement, memberships, relative gaps, the swarm's history.
+- :mod:`.fronts`: fronts, the refinement, shape freedom's front of both families,
+  memberships, relative gaps, the swarm's history.
 - :mod:`.joints`: joint positions and derivatives against their limits.
 - :mod:`.workspace`: the tool path, the arm among the obstacles, the clearance over time.
 """
@@ -27,6 +28,7 @@ from .fronts import (
     plot_membership,
     plot_refinement,
     plot_relative_gaps,
+    plot_shape_front,
 )
 from .joints import plot_joint_kinematics, plot_joints
 from .workspace import plot_cartesian, plot_clearance, plot_path_3d
@@ -42,5 +44,6 @@ __all__ = [
     "plot_path_3d",
     "plot_refinement",
     "plot_relative_gaps",
+    "plot_shape_front",
     "save_figure",
 ]

@@ -158,6 +158,61 @@ def plot_refinement(result: PlanResult, title: str | None = None) -> Figure:
     )
 
 
+def plot_shape_front(result: PlanResult, deg: bool = True, title: str | None = None) -> Figure:
+    """The front of both families of a plan with shape freedom: the paper family's front (its
+    feasible members, as planned) and the front of both families, its members coloured by
+    family, the selected one starred."""
+    shape = getattr(result, "shape", None)
+    if shape is None:
+        raise InvalidInput(
+            "expected a PlanResult planned with shape freedom (PlannerConfig(shape=...)), got "
+            f"{type(result).__name__} without a shape front"
+        )
+    k = angle_factor(deg)
+    unit = DEG_UNITS[3] if deg else SI_UNITS[3]
+    fig = figure()
+    ax = fig.add_subplot()
+    paper = result.front
+    ok = paper.violation == 0
+    if ok.any():
+        ax.plot(
+            paper.objectives[ok, 0],
+            paper.objectives[ok, 1] * k,
+            "s--",
+            ms=3,
+            lw=0.8,
+            color="0.55",
+            gid="extra-front",
+            label=f"paper family alone ({int(ok.sum())} members, T >= "
+            f"{paper.objectives[ok, 0].min():.3f} s)",
+        )
+    F = shape.objectives
+    feasible = shape.violation == 0
+    ax.plot(F[feasible, 0], F[feasible, 1] * k, "-", lw=1, color="C0", gid="front")
+    for name, color in (("paper", "C2"), ("jerk-step", "C0")):
+        mine = feasible & np.array([f.value == name for f in shape.family], bool)
+        if mine.any():
+            ax.plot(
+                F[mine, 0],
+                F[mine, 1] * k,
+                "o",
+                ms=4,
+                color=color,
+                gid="front",
+                label=f"both families: {name} ({int(mine.sum())})",
+            )
+    if feasible[shape.selected]:
+        t, s2 = F[shape.selected, 0], F[shape.selected, 1] * k
+        family = shape.family[shape.selected].value
+        _mark_selected(ax, t, s2, f"selected: {family} (T = {t:.3f} s, S2 = {s2:.4g} {unit})")
+    ax.set_xlabel("S1: duration T (s)")
+    ax.set_ylabel(f"S2: jerk index ({unit})")
+    ax.set_title(title or "Pareto front with shape freedom")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right")
+    return fig
+
+
 def plot_membership(front: Front, selected: int | None = None) -> Figure:
     """Normalised fuzzy membership of eq. (19) per member (paper Fig. 5).
 

@@ -9,6 +9,7 @@ import numpy as np
 from ..config import Limits
 from ..errors import InvalidInput
 from ..trajectory.spline import TrajectorySamples, ViaPointSpline
+from ..trajectory.steps import JerkStepTrajectory
 from ._common import (
     DEG_UNITS,
     ORDER_NAMES,
@@ -126,12 +127,13 @@ def _draw_joint_order(
         handles.append(Line2D([], [], ls="--", lw=1, color="0.4", label="limits (joint colour)"))
     for t in trajectory.via_times:
         ax.axvline(t, ls=":", lw=1, color="0.3", gid="via-time")
-    # The virtual points only add knots; showing them explains where the spans change.
-    virtual = trajectory.times[[1, -2]]
-    for t in virtual:
-        ax.axvline(t, ls="-.", lw=0.8, color="0.6", gid="virtual-time")
     handles.append(Line2D([], [], ls=":", lw=1, color="0.3", label="via-point times"))
-    handles.append(Line2D([], [], ls="-.", lw=0.8, color="0.6", label="virtual-point times"))
+    if isinstance(trajectory, ViaPointSpline):
+        # The virtual points only add knots; showing them explains where the spans change (a
+        # jerk-step motion has none).
+        for t in trajectory.times[[1, -2]]:
+            ax.axvline(t, ls="-.", lw=0.8, color="0.6", gid="virtual-time")
+        handles.append(Line2D([], [], ls="-.", lw=0.8, color="0.6", label="virtual-point times"))
     pad = 0.06 * (high - low) if high > low else 1.0
     ax.set_ylim(low - pad, high + pad)
     ax.set_xlim(0.0, trajectory.duration)
@@ -142,7 +144,7 @@ def _draw_joint_order(
 
 
 def plot_joint_kinematics(
-    trajectory: ViaPointSpline,
+    trajectory: ViaPointSpline | JerkStepTrajectory,
     limits: Limits | None = None,
     deg: bool = True,
     dt: float = 0.01,

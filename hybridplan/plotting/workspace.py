@@ -13,6 +13,7 @@ from ..collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sp
 from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
 from ..trajectory.spline import ViaPointSpline
+from ..trajectory.steps import JerkStepTrajectory
 from ._common import check_trajectory, figure
 
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
@@ -214,7 +215,7 @@ def _instant_times(instants: object, duration: float) -> np.ndarray:
 def plot_path_3d(
     robot: Robot,
     links: Sequence[LinkBox],
-    trajectories: Sequence[tuple[ViaPointSpline, str]],
+    trajectories: Sequence[tuple[ViaPointSpline | JerkStepTrajectory, str]],
     obstacles: object = (),
     instants: int | Sequence[float] = 5,
     dt: float = 0.02,
@@ -353,7 +354,7 @@ def plot_path_3d(
 
 def plot_clearance(
     checker: CollisionChecker,
-    trajectories: Sequence[tuple[ViaPointSpline, str]],
+    trajectories: Sequence[tuple[ViaPointSpline | JerkStepTrajectory, str]],
     margin: float = 0.0,
     certified: float | Sequence[float | None] | None = None,
     samples: int = 1000,

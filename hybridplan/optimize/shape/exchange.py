@@ -4,13 +4,15 @@ The NLP cannot hold the clearance over the continuous motion, and coal cannot be
 CasADi; so each round linearises, at the current motion, the signed distance (penetration depth
 where the shapes overlap, so a colliding start is pushed out) of every link-obstacle pair at
 :data:`SUBSTEPS` points of every step on which it comes near (and a few steps around), with
-coal's distance and its exact
-gradient (:func:`hybridplan.collision.gradients.pair_distance_gradients`), and Ipopt solves with
-those half-spaces (normals and offsets are parameters of one graph, rebuilt only when the set
-of near steps grows). The certificate of the result (:func:`hybridplan.collision.certificate.clearance`
+coal's distance and its exact gradient
+(:func:`hybridplan.collision.gradients.pair_distance_gradients`), and Ipopt solves with those
+half-spaces (normals and offsets are parameters of one graph, rebuilt only when the set of near
+steps grows). The certificate of the result (:func:`hybridplan.collision.certificate.clearance`
 with :data:`FINE`: within 1 mm of the true clearance below 1 cm) decides; the next round
-linearises at the new motion and, where the certificate falls short of the margin although
-every linearised point clears, raises the target by the shortfall.
+linearises at the new motion and, where the certificate falls short of the margin although every
+linearised point clears, raises the target by the shortfall. A deep collision is pushed out by
+at most :data:`PUSH` per round (a linearisation holds near its point only), and an attempt that
+stops getting clearer is given up early.
 """
 
 from __future__ import annotations
@@ -83,8 +85,8 @@ class StepExchange:
         the obstacles."""
         program = self.program
         if self.checker is None:
-            out = program.solve(x0, objective, budget)
-            return Attempt(out, float("inf"), out.feasible, 1, out.seconds)
+            plain = program.solve(x0, objective, budget)
+            return Attempt(plain, float("inf"), plain.feasible, 1, plain.seconds)
         x, seconds = x0, 0.0
         motion = program.unpack(x0)
         clearance = float("nan")

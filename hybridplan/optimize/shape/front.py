@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,8 +120,14 @@ def segment_steps(durations: np.ndarray, total: int) -> np.ndarray:
     return counts
 
 
-def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -> ShapeFront:
-    """The jerk-step family's solves and the paper front, filtered into one front."""
+def shape_front(
+    problem: TrajectoryProblem,
+    config: ShapeConfig,
+    paper: Front,
+    callback: Callable[[ShapeSolve], None] | None = None,
+) -> ShapeFront:
+    """The jerk-step family's solves and the paper front, filtered into one front;
+    ``callback`` is called with each :class:`ShapeSolve` as it ends."""
     start = time.perf_counter()
     feasible = np.flatnonzero(paper.violation == 0)
     if feasible.size:
@@ -163,6 +170,8 @@ def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -
         )
         if traj is not None and attempt.feasible:
             found.append((traj, attempt.clearance))
+        if callback is not None:
+            callback(solves[-1])
 
     for index in starts:
         record(Objective.TIME, None, program.start(problem.spline(paper.intervals[index])))
@@ -205,7 +214,9 @@ def shape_front(problem: TrajectoryProblem, config: ShapeConfig, paper: Front) -
         selected=choice.index,
         hypervolume=float(hypervolume_2d(F[ok], problem.reference_point)) if ok.any() else 0.0,
         min_time=float(min(steps_min)) if steps_min else float("nan"),
-        paper_min_time=float(paper.objectives[paper_pool, 0].min()) if feasible.size else float("nan"),
+        paper_min_time=float(paper.objectives[paper_pool, 0].min())
+        if feasible.size
+        else float("nan"),
         solves=tuple(solves),
         steps=counts,
         seconds=time.perf_counter() - start,

@@ -24,6 +24,7 @@ from __future__ import annotations
 import enum
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -189,7 +190,7 @@ class StepProgram:
         energy = running[:, k]
         # fmax: an iterate may hold a slightly negative running integral; the root stays real.
         self._rms = ca.sqrt(ca.fmax(energy, 0.0) / total + _RMS_FLOOR)
-        self._options = {
+        self._options: dict[str, Any] = {
             "ipopt.print_level": 0,
             "print_time": False,
             "ipopt.sb": "yes",
@@ -250,7 +251,7 @@ class StepProgram:
     def _bounds(
         self, via: np.ndarray, ends: np.ndarray, end_steps: bool, tolerance: np.ndarray | None
     ) -> None:
-        n, dof, k = via.shape[0], self.dof, self.k
+        n, k = via.shape[0], self.k
         lo = [np.tile(self.lower[r][:, None], (1, k + 1)) for r in range(3)]
         hi = [np.tile(self.upper[r][:, None], (1, k + 1)) for r in range(3)]
         width = np.zeros_like(via) if tolerance is None else tolerance
@@ -282,13 +283,15 @@ class StepProgram:
         ``trajectory(t, nu)`` and has ``via_times`` (a paper-family member, a jerk-step motion):
         its states sampled at the nodes, the jerk of each step from the acceleration's change,
         clipped to the jerk bounds."""
-        via_times = np.asarray(trajectory.via_times, float)  # type: ignore[attr-defined]
+        via_times = np.array(trajectory.via_times, dtype=np.float64)  # type: ignore[attr-defined]
         times = self.node_times(via_times)
         times = np.clip(times, 0.0, via_times[-1])
         states = [np.asarray(trajectory(times, nu)) for nu in range(3)]  # type: ignore[operator]
         jerk = np.diff(states[2], axis=0) / np.diff(times)[:, None]
         x0 = np.concatenate(
-            [np.diff(via_times)] + [s.T.ravel(order="F") for s in states] + [jerk.T.ravel(order="F")]
+            [np.diff(via_times)]
+            + [s.T.ravel(order="F") for s in states]
+            + [jerk.T.ravel(order="F")]
         )
         return np.clip(x0, self.lbx, self.ubx)
 
@@ -352,9 +355,7 @@ class StepProgram:
         velocity, acceleration or jerk limit anywhere (the solver's tolerance, the velocity
         between the samples) is slowed down by the exact time scale plus a margin, which keeps
         its path and via-points; one that leaves the position band is reported infeasible."""
-        check = limit_check(
-            trajectory.coeffs[None], trajectory.spans[None], self.lower, self.upper
-        )
+        check = limit_check(trajectory.coeffs[None], trajectory.spans[None], self.lower, self.upper)
         if check.excess[0, 0].max() > 0 or not np.isfinite(check.time_scale[0]):
             return trajectory, False, 1.0
         scale = float(check.time_scale[0])
