@@ -12,6 +12,7 @@ from ..config import Limits
 from ..errors import InvalidInput
 from ..optimize.front import Front
 from ..trajectory.spline import ViaPointSpline
+from ..trajectory.steps import JerkStepTrajectory
 
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
     from matplotlib.figure import Figure
@@ -53,10 +54,14 @@ def check_selected(selected: object, m: int) -> int | None:
     return int(selected)
 
 
-def check_trajectory(name: str, trajectory: object) -> ViaPointSpline:
-    if not isinstance(trajectory, ViaPointSpline):
+TRAJECTORY_TYPES = (ViaPointSpline, JerkStepTrajectory)
+
+
+def check_trajectory(name: str, trajectory: object) -> ViaPointSpline | JerkStepTrajectory:
+    if not isinstance(trajectory, TRAJECTORY_TYPES):
         raise InvalidInput(
-            f"{name} must be a hybridplan.ViaPointSpline, got {type(trajectory).__name__}"
+            f"{name} must be a hybridplan.ViaPointSpline or JerkStepTrajectory, got "
+            f"{type(trajectory).__name__}"
         )
     return trajectory
 

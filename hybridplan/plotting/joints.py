@@ -36,7 +36,7 @@ def _limit_band(limits: Limits, order: int) -> tuple[np.ndarray, np.ndarray] | N
 
 
 def plot_joints(
-    trajectory: ViaPointSpline,
+    trajectory: ViaPointSpline | JerkStepTrajectory,
     limits: Limits | None = None,
     order: int = 0,
     deg: bool = True,
@@ -58,10 +58,7 @@ def plot_joints(
     dt : float
         Sampling step in seconds (the end time is always included).
     """
-    if not isinstance(trajectory, ViaPointSpline):
-        raise InvalidInput(
-            f"trajectory must be a hybridplan.ViaPointSpline, got {type(trajectory).__name__}"
-        )
+    check_trajectory("trajectory", trajectory)
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= 3:
         raise InvalidInput(f"order must be 0 (angle), 1, 2 or 3 (jerk), got {order!r}")
     if limits is not None:
@@ -86,7 +83,7 @@ def plot_joints(
 
 def _draw_joint_order(
     ax: Axes,
-    trajectory: ViaPointSpline,
+    trajectory: ViaPointSpline | JerkStepTrajectory,
     samples: TrajectorySamples,
     limits: Limits | None,
     order: int,

@@ -14,7 +14,7 @@ from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
 from ..trajectory.spline import ViaPointSpline
 from ..trajectory.steps import JerkStepTrajectory
-from ._common import check_trajectory, figure
+from ._common import TRAJECTORY_TYPES, check_trajectory, figure
 
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
     from matplotlib.figure import Figure
@@ -24,7 +24,9 @@ if TYPE_CHECKING:  # only for annotations; never imported at run time by this mo
 # ---------------------------------------------------------------------------- Cartesian space
 
 
-def _check_labelled(name: str, items: object) -> list[tuple[ViaPointSpline, str]]:
+def _check_labelled(
+    name: str, items: object
+) -> list[tuple[ViaPointSpline | JerkStepTrajectory, str]]:
     """``[(ViaPointSpline, label), ...]``, non-empty."""
     if not isinstance(items, Sequence) or isinstance(items, str) or not items:
         raise InvalidInput(
@@ -34,7 +36,7 @@ def _check_labelled(name: str, items: object) -> list[tuple[ViaPointSpline, str]
     out = []
     for i, item in enumerate(items):
         ok = isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], str)
-        if not ok or not isinstance(item[0], ViaPointSpline):
+        if not ok or not isinstance(item[0], TRAJECTORY_TYPES):
             raise InvalidInput(
                 f"{name}[{i}] must be a (ViaPointSpline, label) pair, got {item!r:.80}"
             )
@@ -52,19 +54,23 @@ def _check_robot(robot: object, dof: int | None = None) -> Robot:
     return robot
 
 
-def _tool_positions(robot: Robot, trajectory: ViaPointSpline, t: np.ndarray) -> np.ndarray:
+def _tool_positions(
+    robot: Robot, trajectory: ViaPointSpline | JerkStepTrajectory, t: np.ndarray
+) -> np.ndarray:
     """World position ``(k, 3)`` (m) of the robot's last link frame at times ``t``."""
     return robot.forward_kinematics_batch(trajectory(t))[:, -1, :3, 3]
 
 
-def _sample_times(trajectory: ViaPointSpline, dt: float) -> np.ndarray:
+def _sample_times(trajectory: ViaPointSpline | JerkStepTrajectory, dt: float) -> np.ndarray:
     if not (np.isfinite(dt) and dt > 0):
         raise InvalidInput(f"dt must be a positive number of seconds, got {dt}")
     count = max(int(np.ceil(trajectory.duration / dt)), 1)
     return np.linspace(0.0, trajectory.duration, count + 1)
 
 
-def plot_cartesian(robot: Robot, trajectory: ViaPointSpline, dt: float = 0.01) -> Figure:
+def plot_cartesian(
+    robot: Robot, trajectory: ViaPointSpline | JerkStepTrajectory, dt: float = 0.01
+) -> Figure:
     """x, y and z of the end effector over time, one panel each (paper Fig. 12).
 
     The end effector is the last of ``robot.link_frames`` (the tool frame by default), in the
@@ -229,7 +235,7 @@ def plot_path_3d(
     links : sequence of LinkBox
         Boxes drawn as wireframes (12 edges each) for the arm, together with a polyline through
         the joint origins.
-    trajectories : sequence of (ViaPointSpline, label)
+    trajectories : sequence of (ViaPointSpline or JerkStepTrajectory, label)
         Paths drawn; the first one also gets the arm snapshots and the via-point markers (every
         trajectory of a plan goes through the same via-points).
     obstacles : obstacle or sequence of obstacles
@@ -366,7 +372,7 @@ def plot_clearance(
     checker : CollisionChecker
         Its :meth:`~hybridplan.collision.CollisionChecker.distances` at ``samples`` evenly spaced
         times give the curves (exact at the samples; negative is a penetration depth).
-    trajectories : sequence of (ViaPointSpline, label)
+    trajectories : sequence of (ViaPointSpline or JerkStepTrajectory, label)
     margin : float
         Required clearance (m), drawn as a horizontal line.
     certified : float or sequence of (float or None), optional
