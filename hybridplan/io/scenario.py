@@ -396,7 +396,7 @@ def _planner(r: KeyReader, value: object, scale: np.ndarray, inner: int) -> Plan
     defaults = {
         f.name: f.default for f in fields(PlannerConfig) if f.name not in ("swarm", "shape")
     }
-    allowed = ("swarm", "shape", *defaults)
+    allowed = ("swarm", *defaults, "shape")
     t = r.table("planner", value, allowed)
     kwargs: dict[str, object] = {}
     for k, v in t.items():

@@ -162,7 +162,7 @@ class StepProgram:
         budget = ca.SX.sym("budget")
         # Step lengths: a fixed fraction of their segment's duration.
         # (1, K), each step depending on its own segment's duration only.
-        step = h[self.owner.tolist()].T * ca.DM(self.fraction[None, :])
+        step = ca.reshape(h[self.owner.tolist()], 1, k) * ca.DM(self.fraction[None, :])
         dt = ca.repmat(step, dof, 1)
         q0, v0, a0 = q[:, :-1], v[:, :-1], a[:, :-1]
         dynamics = ca.vertcat(
@@ -197,6 +197,8 @@ class StepProgram:
             "ipopt.tol": tol,
             "ipopt.max_iter": max_iter,
             "ipopt.max_wall_time": max_seconds,
+            # Bounds as given: a via-point's box must hold exactly, not to Ipopt's 1e-8.
+            "ipopt.bound_relax_factor": 0.0,
         }
         self._solver_cache: tuple[ca.Function, np.ndarray, np.ndarray] | None = None
         self._rows: DistanceRows | None = None
