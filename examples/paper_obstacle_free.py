@@ -20,6 +20,7 @@ plotted, for comparison with the paper.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import textwrap
 
 import numpy as np
@@ -70,8 +71,38 @@ def _parser() -> argparse.ArgumentParser:
         help="the paper's plain CMOPSO: do not offer the repository time-scaled copies "
         "of the particles (a hybridplan addition, on by default)",
     )
+    p.add_argument(
+        "--shape",
+        action="store_true",
+        help="shape freedom (not in the paper): the jerk-step family beside the paper's; prints "
+        "both families' minimum times and the front of both, draws fronts_shape.png",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing; only write the figures")
     return p
+
+
+def _shape_report(result: hp.PlanResult) -> list[str]:
+    """Both families side by side: minimum times and the front of both families."""
+    shape = result.shape
+    assert shape is not None
+    lines = [
+        "",
+        "Shape freedom (not in the paper): the jerk-step family beside the paper's",
+        "-" * 86,
+        f"minimum time: paper family {shape.paper_min_time:.4f} s, jerk-step family "
+        f"{shape.min_time:.4f} s ({100 * (1 - shape.min_time / shape.paper_min_time):.1f} % "
+        f"faster; physical limit 7.665 s, benchmarks/bench_shape.py)",
+        f"hypervolume: paper front {result.metrics.hypervolume:.4f}, front of both families "
+        f"{shape.hypervolume:.4f} s*rad/s^3 (same reference point)",
+        f"{len(shape.solves)} solves in {result.timings['shape']:.2f} s, "
+        f"{int(np.sum(shape.steps))} steps",
+        "",
+        "  #  family      T [s]   S2 [deg/s^3]",
+    ]
+    for i, ((t, s2), family) in enumerate(zip(shape.objectives, shape.family), start=1):
+        mark = "  <- selected" if i - 1 == shape.selected else ""
+        lines.append(f"{i:>3}  {family.value:<9} {t:7.3f}  {np.rad2deg(s2):12.3f}{mark}")
+    return lines
 
 
 def _time_labels(n_via: int) -> list[str]:
@@ -327,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     via = paper.via()
     limits = paper.limits()
     config = run_config(args, time_scaling=args.time_scaling)
+    if args.shape:
+        config = dataclasses.replace(config, shape=hp.ShapeConfig())
     result = hp.plan(via, limits=limits, config=config)
     front = result.front
 
@@ -373,6 +406,14 @@ def main(argv: list[str] | None = None) -> int:
                 lambda: plotting.plot_refinement(result),
             )
         )
+    if result.shape is not None:
+        figures.append(
+            (
+                "fronts_shape.png",
+                "front of both families with shape freedom (not in the paper)",
+                lambda: plotting.plot_shape_front(result),
+            )
+        )
     written = []
     for name, caption, make in figures:
         path = args.out / name
@@ -382,6 +423,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quiet:
         lines = _report(result, args, limits, member, trajectory)
         lines += ["", *_note(result, limits, member, args.refine), ""]
+        if result.shape is not None:
+            lines += [*_shape_report(result), ""]
         lines += [f"Figures written to {args.out}:"]
         width = max(len(p.name) for p, _ in written)
         lines += [f"  {p.name.ljust(width)}  {caption}" for p, caption in written]

@@ -48,16 +48,27 @@ SETTINGS = [
     (hp.PlannerConfig, "collision_resolution", "number", cfg.MIN_COLLISION_RESOLUTION, None),
     (hp.PlannerConfig, "self_collision", "bool", None, None),
     (hp.PlannerConfig, "workers", "int", 1, cfg.MAX_WORKERS),
+    (hp.ShapeConfig, "steps", "int", 3, cfg.MAX_SHAPE_STEPS),
+    (hp.ShapeConfig, "points", "int", 0, cfg.MAX_SHAPE_POINTS),
 ]
 # Bounds that exclude their end: (field, "low" or "high").
 OPEN = {("mutation_rate", "low"), ("tolerance", "low"), ("tolerance", "high")}
-PREFIX = {hp.SwarmConfig: "swarm.", hp.RefineConfig: "refine ", hp.PlannerConfig: ""}
+PREFIX = {
+    hp.SwarmConfig: "swarm.",
+    hp.RefineConfig: "refine ",
+    hp.PlannerConfig: "",
+    hp.ShapeConfig: "shape ",
+}
 
 
 def test_the_table_covers_every_setting():
     for cls in PREFIX:
         listed = {name for owner, name, *_ in SETTINGS if owner is cls}
-        own = {f.name for f in fields(cls)} - {"swarm", "interval_bounds", "refine"}
+        # Checked apart: nested configurations, bounds pairs, the tolerance's shapes
+        # (tests/optimize/test_shape.py).
+        own = {f.name for f in fields(cls)} - {"swarm", "interval_bounds", "refine", "shape"}
+        if cls is hp.ShapeConfig:
+            own -= {"tolerance"}
         assert listed == own, cls
 
 

@@ -43,6 +43,8 @@ __all__ = [
     "joint_trajectory",
     "result_dict",
     "samples_table",
+    "trajectory_dict",
+    "trajectory_from_dict",
     "versions",
     "write_csv",
     "write_result_json",

@@ -322,6 +322,24 @@ def test_certified_clearance_is_a_tight_lower_bound_of_the_dense_minimum(near_pa
     assert np.all(clear.samples > 0)
 
 
+def test_fine_certificate_is_within_a_millimetre_below_a_centimetre():
+    # A default resolution of 2 cm, bounds up to 1 cm loose; the fine mode bisects further only
+    # where the bound is below Fine.below, down to Fine.resolution of arm motion.
+    coarse = col.CollisionChecker(ROBOT, [NEAR_PATH], LINKS, resolution=0.02)
+    fine = col.certificate.Fine(below=0.01, resolution=0.002)
+    built = build_batch(H_BENCH, VIA, ZERO_BOUNDARY, "free")
+    plain = coarse.clearance(built.coeffs, built.intervals)
+    tight = coarse.clearance(built.coeffs, built.intervals, fine=fine)
+    dense = np.array([dense_minimum(coarse, h, 4001) for h in H_BENCH])
+    assert np.all(tight.certified <= dense + 1e-9)  # still a lower bound
+    assert np.all(tight.certified >= plain.certified - 1e-12)  # bisection only tightens
+    small = dense < 0.01
+    assert small.any()
+    assert np.all(dense[small] - tight.certified[small] <= 0.001 + 1e-6)
+    # Not vacuous: the plain certificate is looser than a millimetre somewhere.
+    assert np.any(dense[small] - plain.certified[small] > 0.001)
+
+
 # --- THE certification test: a thin obstacle between the samples of a naive check -------------
 
 
