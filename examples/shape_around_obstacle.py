@@ -1,11 +1,11 @@
 """A path around an obstacle on the way: shape freedom where retiming finds nothing.
 
-The paper benchmark's via-points with one obstacle on the path (:func:`hybridplan.paper.blocked_scene`;
-``sphere`` by default: 4 cm where the wrist passes at 80 % of the fastest obstacle-free
-trajectory). No timing of the paper's family clears it; with ``PlannerConfig(shape=ShapeConfig())``
-the jerk-step family bends the path around it. The script prints both families' outcomes and
-the clearance certified over the whole motion, checks the selected member against exact
-distances at dense samples, and writes
+The paper benchmark's via-points with one obstacle on the path
+(:func:`hybridplan.paper.blocked_scene`; ``sphere`` by default: 4 cm where the wrist passes at
+80 % of the fastest obstacle-free trajectory). No timing of the paper's family clears it; with
+``PlannerConfig(shape=ShapeConfig())`` the jerk-step family bends the path around it. The
+script prints both families' outcomes and the clearance certified over the whole motion, checks
+the selected member against exact distances at dense samples, and writes
 
 - ``around_<scene>_3d.png``: the arm, the end-effector paths of the selected member and of the
   paper family's least colliding one, the obstacle;

@@ -342,3 +342,36 @@ def test_plot_history_and_save_figure(result, tmp_path):
     assert path.read_bytes()[:8] == PNG_SIGNATURE
     with pytest.raises(InvalidInput, match="Figure"):
         plotting.save_figure("not a figure", tmp_path / "x.png")
+
+
+def test_paper_obstacle_free_with_shape_prints_both_families(tmp_path, capsys):
+    script = load_script("paper_obstacle_free")
+    out_dir = tmp_path / "figures"
+    args = ["--out", str(out_dir), "--swarm", "20", "--iterations", "5", "--repository", "20"]
+    code = script.main([*args, "--refine", "none", "--shape"])
+    assert code == 0
+    assert (out_dir / "fronts_shape.png").read_bytes()[:8] == PNG_SIGNATURE
+    text = capsys.readouterr().out
+    found = re.search(r"minimum time: paper family (\S+) s, jerk-step family (\S+) s", text)
+    assert found, "no line with both families' minimum times"
+    paper_t, shape_t = float(found[1]), float(found[2])
+    assert shape_t < paper_t and shape_t <= 7.70  # the physical limit is 7.665 s
+    assert "jerk-step" in text.split("#  family", 1)[1]
+
+
+def test_shape_around_obstacle_clears_the_sphere(tmp_path, capsys):
+    script = load_script("shape_around_obstacle")
+    code = script.main(["--out", str(tmp_path), "--scene", "mid-segment"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "paper family alone: 0 collision-free members" in text
+    found = re.search(
+        r"certified clearance (\S+) mm \(exact distances at 20,001 samples: "
+        r"smallest (\S+) mm\)",
+        text,
+    )
+    assert found
+    certified, dense = float(found[1]), float(found[2])
+    assert 0.0 <= certified <= dense + 1e-6
+    for name in ("3d", "clearance", "front"):
+        assert (tmp_path / f"around_mid-segment_{name}.png").read_bytes()[:8] == PNG_SIGNATURE

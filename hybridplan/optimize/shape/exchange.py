@@ -39,10 +39,10 @@ PUSH = 0.02
 # The first target sits this many collision resolutions above the margin.
 _CLEARANCE_BACKOFF = 0.1
 MAX_ROUNDS = 12
-# An attempt whose certified clearance grew less than _STALL_GAIN (m) over the last
+# An attempt whose best certified clearance grew less than _STALL_GAIN (m) in the last
 # _STALL_ROUNDS rounds while still short of the margin is given up.
-_STALL_ROUNDS = 2
-_STALL_GAIN = 0.002
+_STALL_ROUNDS = 4
+_STALL_GAIN = 0.001
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ class StepExchange:
                 return Attempt(out, clearance, True, round_, seconds)
             history.append(clearance)
             if len(history) > _STALL_ROUNDS and (
-                history[-1] - history[-1 - _STALL_ROUNDS] < _STALL_GAIN
+                max(history[-_STALL_ROUNDS:]) - max(history[:-_STALL_ROUNDS]) < _STALL_GAIN
             ):
                 # Still colliding and no longer getting clearer: fail now, not after every round.
                 return Attempt(out, clearance, False, round_, seconds)
