@@ -18,9 +18,9 @@ limits, zero end velocity, acceleration and jerk). Cases:
   (:func:`hybridplan.paper.blocked_scene`): the issue's sphere, one near a via configuration,
   one in the middle of a segment (targets: a certified collision-free front, run <= 15 s, the
   certificate within 1 mm of the true clearance wherever that is below 1 cm: the true clearance
-  measured by exact distances at 2e4 samples and again around the lowest minima); - the
-  16-waypoint path: equal-time samples of the paper family's fastest trajectory (target: min
-  time within 5 % of its limit, run <= 10 s).
+  measured by exact distances at 5e3 samples and again around the five lowest minima);
+- the 16-waypoint path: equal-time samples of the paper family's fastest trajectory (target:
+  min time within 5 % of its limit, run <= 10 s).
 
 Prints medians; not a test.
 """
@@ -117,7 +117,7 @@ def run_case(
             assert checker is not None
             gaps = []
             for member, certified in zip(shape.members, shape.clearance):
-                true = true_clearance(checker, member, 20_000)
+                true = true_clearance(checker, member, 5_000)
                 if true < 0.01:
                     gaps.append(true - certified)
             gap = max(gaps) if gaps else 0.0
