@@ -335,6 +335,20 @@ def sample_times(duration: float, dt: float, max_samples: int = MAX_SAMPLES) -> 
     return t
 
 
+def evaluation_times(t: object, nu: object, highest: int, duration: float) -> np.ndarray:
+    """``t`` as a float array after checking that ``nu`` is a derivative order in
+    ``0..highest`` and every time lies in ``[0, duration]`` (:class:`InvalidInput` otherwise:
+    a trajectory is not extrapolated)."""
+    if not isinstance(nu, (int, np.integer)) or not 0 <= nu <= highest:
+        raise InvalidInput(f"nu must be an integer derivative order in 0..{highest}, got {nu!r}")
+    t_arr = np.asarray(t, dtype=float)
+    if np.any(t_arr < 0) or np.any(t_arr > duration) or not np.all(np.isfinite(t_arr)):
+        raise InvalidInput(
+            f"t must lie in [0, {duration}] s, got values in [{np.min(t_arr)}, {np.max(t_arr)}]"
+        )
+    return t_arr
+
+
 @dataclass(frozen=True)
 class TrajectorySamples:
     """A trajectory sampled on a uniform grid: ``t`` ``(k,)`` s, the rest ``(k, dof)`` SI."""
@@ -404,15 +418,7 @@ class ViaPointSpline:
         Returns ``(len(t), dof)`` (``(dof,)`` for scalar ``t``). Times outside
         ``[0, duration]`` raise rather than extrapolate.
         """
-        if not isinstance(nu, (int, np.integer)) or not 0 <= nu <= DEGREE:
-            raise InvalidInput(f"nu must be an integer derivative order in 0..{DEGREE}, got {nu!r}")
-        t_arr = np.asarray(t, dtype=float)
-        if np.any(t_arr < 0) or np.any(t_arr > self.duration) or not np.all(np.isfinite(t_arr)):
-            raise InvalidInput(
-                f"t must lie in [0, {self.duration}] s, got values in "
-                f"[{np.min(t_arr)}, {np.max(t_arr)}]"
-            )
-        return self._bspline(t_arr, nu)
+        return self._bspline(evaluation_times(t, nu, DEGREE, self.duration), nu)
 
     def sample(self, dt: float, max_samples: int = MAX_SAMPLES) -> TrajectorySamples:
         """Samples every ``dt`` seconds from 0, the end time always included; at most

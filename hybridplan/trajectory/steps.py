@@ -26,7 +26,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from ..errors import InvalidInput
-from .spline import MAX_SAMPLES, TrajectorySamples, sample_times
+from .spline import MAX_SAMPLES, TrajectorySamples, evaluation_times, sample_times
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,14 +143,7 @@ class JerkStepTrajectory:
         """Derivative ``nu`` (0..3) at times ``t``: ``(len(t), dof)`` (``(dof,)`` for scalar
         ``t``). At a node the step that starts there is used (so the jerk is right-continuous);
         times outside ``[0, duration]`` raise."""
-        if not isinstance(nu, (int, np.integer)) or not 0 <= nu <= 3:
-            raise InvalidInput(f"nu must be an integer derivative order in 0..3, got {nu!r}")
-        t_arr = np.asarray(t, dtype=float)
-        if np.any(t_arr < 0) or np.any(t_arr > self.duration) or not np.all(np.isfinite(t_arr)):
-            raise InvalidInput(
-                f"t must lie in [0, {self.duration}] s, got values in "
-                f"[{np.min(t_arr)}, {np.max(t_arr)}]"
-            )
+        t_arr = evaluation_times(t, nu, 3, self.duration)
         return self._ppoly.derivative(nu)(t_arr) if nu else self._ppoly(t_arr)
 
     def sample(self, dt: float, max_samples: int = MAX_SAMPLES) -> TrajectorySamples:
@@ -162,13 +155,3 @@ class JerkStepTrajectory:
     def to_ppoly(self) -> PPoly:
         """The trajectory as a ``scipy.interpolate.PPoly`` (cubic pieces, time in s)."""
         return PPoly(self._ppoly.c.copy(), self.times.copy(), extrapolate=False)
-
-
-def steps_per_segment(durations: np.ndarray, total: int) -> np.ndarray:
-    """``total`` steps shared among segments in proportion to their ``durations``, at least one
-    each (largest remainders first, so the counts sum to ``total``)."""
-    share = durations / durations.sum() * (total - len(durations))
-    counts = np.floor(share).astype(int) + 1
-    order = np.argsort(-(share - np.floor(share)), kind="stable")
-    counts[order[: total - int(counts.sum())]] += 1
-    return counts

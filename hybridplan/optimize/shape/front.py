@@ -134,7 +134,7 @@ def shape_front(
         starts = [int(feasible[np.argmin(paper.objectives[feasible, 0])])]
     else:
         # Nothing feasible in the paper family (an obstacle on the path): bend its fastest and
-        # its least violating member, and keep the faster repair.
+        # its least violating member; every repair that succeeds joins the candidates.
         starts = sorted({int(np.argmin(paper.objectives[:, 0])), int(np.argmin(paper.violation))})
     first = problem.spline(paper.intervals[starts[0]])
     n, dof = problem.via.shape
