@@ -15,8 +15,10 @@ the constraints are:
   (the first and last always fixed); end velocity and acceleration fixed; with ``end_steps``
   the first and last step hold the end jerk (a short step, ``END_FRACTION`` of its segment).
 
-The graph is built once per problem and reused for every start (members, anchors, budgets):
-only the start point and the time budget change between solves.
+The graph is built once per problem and reused for every start (the minimum-time solve and
+every budget): between solves only the start point, the objective's weights, the time budget
+and the linearised distance rows' normals and offsets change (parameters); it is rebuilt when
+the set of distance rows changes (:meth:`StepProgram.use_rows`).
 """
 
 from __future__ import annotations
