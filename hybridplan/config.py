@@ -61,6 +61,18 @@ class Limits:
     def dof(self) -> int:
         return int(self.velocity.shape[0])
 
+    def bands(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(4, dof)`` lower and upper bands: position bounds (unbounded when ``position`` is
+        ``None``), then ``-/+`` velocity, acceleration and jerk limits (what
+        :func:`hybridplan.trajectory.limits.limit_check` takes)."""
+        if self.position is None:
+            low, high = np.full(self.dof, -np.inf), np.full(self.dof, np.inf)
+        else:
+            low, high = self.position[:, 0], self.position[:, 1]
+        upper = np.stack([high, self.velocity, self.acceleration, self.jerk])
+        lower = np.stack([low, -self.velocity, -self.acceleration, -self.jerk])
+        return lower, upper
+
     def with_position(self, position: np.ndarray | None) -> Limits:
         """A copy with ``position`` set (used to fill in the robot's joint limits)."""
         return Limits(self.velocity, self.acceleration, self.jerk, position)

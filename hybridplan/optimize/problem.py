@@ -173,8 +173,7 @@ class TrajectoryProblem:
         self.lower = np.full(self.n_var, shortest)
         self.upper = np.full(self.n_var, longest)
         # (4, dof) bands: position bounds, then +/- velocity, acceleration and jerk limits.
-        self.band_upper = np.stack([high, limits.velocity, limits.acceleration, limits.jerk])
-        self.band_lower = np.stack([low, -limits.velocity, -limits.acceleration, -limits.jerk])
+        self.band_lower, self.band_upper = limits.bands()
         self.band_scale = 0.5 * (self.band_upper - self.band_lower)
         self.band_mid = 0.5 * (self.band_upper + self.band_lower)
         if not (np.isfinite(margin) and margin >= 0):

@@ -37,7 +37,7 @@ from ..trajectory.limits import limit_check
 from ..trajectory.spline import ViaPointSpline
 from ..trajectory.steps import JerkStepTrajectory
 from .refine.records import SolveOutcome
-from .shape.program import Objective, StepProgram, bands
+from .shape.program import Objective, StepProgram
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ def _start(via: np.ndarray, limits: Limits, boundary: BoundaryConditions) -> Via
     the limits (exactly, :func:`limit_check`)."""
     n, dof = via.shape
     spline = ViaPointSpline(via, np.ones(n + 1), boundary=boundary)
-    lower, upper = bands(limits, dof)
+    lower, upper = limits.bands()
     check = limit_check(spline.coeffs[None], spline.intervals[None], lower, upper)
     scale = float(check.time_scale[0])
     if not np.isfinite(scale):

@@ -103,16 +103,6 @@ def segment_grid(counts: np.ndarray, end_steps: bool) -> list[np.ndarray]:
     return grid
 
 
-def bands(limits: Limits, dof: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(4, dof)`` lower and upper bands: position, velocity, acceleration, jerk."""
-    if limits.position is None:
-        pos = np.tile([[-np.inf], [np.inf]], (1, dof))
-    else:
-        pos = limits.position.T
-    rates = np.stack([limits.velocity, limits.acceleration, limits.jerk])
-    return np.vstack([pos[:1], -rates]), np.vstack([pos[1:], rates])
-
-
 class StepProgram:
     """The jerk-step NLP through ``via`` within ``limits``, built once.
 
@@ -154,7 +144,7 @@ class StepProgram:
         self.via_index = np.concatenate([[0], np.cumsum(self.counts)])
         self.owner = np.repeat(np.arange(n - 1), self.counts)
         self.fraction = np.concatenate(self.grid)
-        self.lower, self.upper = bands(limits, dof)
+        self.lower, self.upper = limits.bands()
 
         h = ca.SX.sym("h", n - 1)
         q = ca.SX.sym("q", dof, k + 1)
