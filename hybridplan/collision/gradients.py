@@ -143,22 +143,6 @@ class _DistanceJacobian(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return self._pattern
 
-    def has_jacobian(self) -> bool:
-        return True
-
-    def get_jacobian(
-        self, name: str, inames: Sequence[str], onames: Sequence[str], opts: Mapping[str, Any]
-    ) -> ca.Function:
-        """Zero second derivatives: an exact-Hessian NLP (the jerk-step family's) then treats
-        each distance as linear at the current point (Gauss-Newton for these constraints),
-        which coal's distances, without curvature information, leave no better choice for."""
-        x = ca.MX.sym("x", self.sparsity_in(0))
-        nominal = ca.MX.sym("nominal", self.sparsity_in(1))
-        out = ca.MX.sym("out", self.sparsity_out(0))
-        rows = self._pattern.numel()
-        zeros = [ca.MX(rows, self._dof * self._k), ca.MX(rows, self._k)]
-        return ca.Function(name, [x, nominal, out], zeros, inames, onames, opts)
-
     def eval(self, arg: Sequence[ca.DM]) -> list[ca.DM]:
         _, gradients = self._cache.at(arg[0])
         # Column c = k * dof + j holds one entry, row k: the nonzeros in column order are the
