@@ -70,6 +70,10 @@ class StepExchange:
         self._near_steps: set[tuple[int, int, int]] = set()
         self._row_pairs: list[tuple[int, int]] = []
         self._rows: DistanceRows | None = None
+        self._last_distances: (
+            tuple[DistanceRows, JerkStepTrajectory, tuple[np.ndarray, np.ndarray, np.ndarray]]
+            | None
+        ) = None
         if self.checker is not None:
             self.target = self.margin + _CLEARANCE_BACKOFF * self.checker.resolution
 
@@ -142,11 +146,17 @@ class StepExchange:
 
     def _distances(self, motion: JerkStepTrajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Configurations ``(P, dof)``, signed distances ``(P,)`` and gradients ``(P, dof)`` of
-        the rows along ``motion``."""
+        the rows along ``motion``. A round asks twice for the same motion and rows (is it clear
+        at the rows; then its linearisation for the next solve): the second time is the
+        first's result."""
         assert self._rows is not None and self.checker is not None
         rows = self._rows
+        last = self._last_distances
+        if last is not None and last[0] is rows and last[1] is motion:
+            return last[2]
         Q = positions(motion.coeffs[None], np.zeros(rows.step.size, int), rows.step, rows.x)
         d, grad = pair_distance_gradients(self.checker, Q, self._row_pairs)
+        self._last_distances = (rows, motion, (Q, d, grad))
         return Q, d, grad
 
     def _linearise(self, motion: JerkStepTrajectory) -> tuple[np.ndarray, np.ndarray] | None:
