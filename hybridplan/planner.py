@@ -17,7 +17,7 @@ from .optimize import cmopso
 from .optimize.front import AssembledFront, PlanStatus, assemble
 from .optimize.problem import TrajectoryProblem
 from .optimize.refine import Refinement, Refiner, refine_front
-from .optimize.shape.front import ShapeFront, ShapeSolve, shape_front
+from .optimize.shape.front import ShapeFront, ShapeSolve, seconds_text, shape_front
 from .result import PlanResult
 from .robot import Robot
 from .trajectory.spline import batch_bytes
@@ -162,13 +162,10 @@ def plan(
 
 def _shape_summary(shaped: ShapeFront) -> str:
     """One clause for the plan's message: both families' minimum times and the selection."""
-
-    def seconds(value: float) -> str:
-        return f"{value:.4f} s" if np.isfinite(value) else "none feasible"
-
     text = (
-        f"shape freedom: minimum time {seconds(shaped.min_time)} (paper family "
-        f"{seconds(shaped.paper_min_time)}), {len(shaped)} members on the front of both families"
+        f"shape freedom: minimum time {seconds_text(shaped.min_time)} (paper family "
+        f"{seconds_text(shaped.paper_min_time)}), {len(shaped)} members on the front of both "
+        "families"
     )
     if shaped.violation[shaped.selected] == 0:
         T, S2 = shaped.objectives[shaped.selected]

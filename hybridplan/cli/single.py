@@ -8,7 +8,6 @@ place together once every one of them is complete.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -23,6 +22,7 @@ from ..io.outputs import OutputFolder
 from ..io.scenario import Scenario
 from ..optimize.refine import Refinement
 from ..optimize.shape import ShapeFront, ShapeSolve
+from ..optimize.shape.front import seconds_text
 from ..planner import plan
 from ..result import PlanResult
 from ..robot import puma560
@@ -199,13 +199,10 @@ def write_outputs(
 
 def _both_families(shape: ShapeFront, seconds: float) -> str:
     """The minimum times of both families side by side."""
-
-    def value(t: float) -> str:
-        return f"{t:.4f} s" if math.isfinite(t) else "none feasible"
-
     return (
-        f"minimum time: paper family {value(shape.paper_min_time)}, jerk-step family "
-        f"{value(shape.min_time)} (shape freedom, {len(shape.solves)} solves in {seconds:.2f} s)"
+        f"minimum time: paper family {seconds_text(shape.paper_min_time)}, jerk-step family "
+        f"{seconds_text(shape.min_time)} (shape freedom, {len(shape.solves)} solves in "
+        f"{seconds:.2f} s)"
     )
 
 

@@ -101,6 +101,11 @@ class ShapeFront:
         return self.members[self.selected]
 
 
+def seconds_text(value: float) -> str:
+    """A minimum time for messages: ``"8.4932 s"``, or ``"none feasible"`` for ``nan``."""
+    return f"{value:.4f} s" if np.isfinite(value) else "none feasible"
+
+
 def segment_steps(durations: np.ndarray, total: int) -> np.ndarray:
     """``total`` steps shared among segments in proportion to their ``durations`` (largest
     remainders first), at least 3 in the first and last segment (each holds a short end step)
@@ -136,9 +141,9 @@ def shape_front(
         # Nothing feasible in the paper family (an obstacle on the path): bend its fastest and
         # its least violating member; every repair that succeeds joins the candidates.
         starts = sorted({int(np.argmin(paper.objectives[:, 0])), int(np.argmin(paper.violation))})
-    first = problem.spline(paper.intervals[starts[0]])
+    start_members = [problem.spline(paper.intervals[i]) for i in starts]
     n, dof = problem.via.shape
-    counts = segment_steps(np.diff(first.via_times), config.steps)
+    counts = segment_steps(np.diff(start_members[0].via_times), config.steps)
     program = StepProgram(
         problem.via,
         problem.limits,
@@ -173,8 +178,8 @@ def shape_front(
         if callback is not None:
             callback(solves[-1])
 
-    for index in starts:
-        record(Objective.TIME, None, program.start(problem.spline(paper.intervals[index])))
+    for member in start_members:
+        record(Objective.TIME, None, program.start(member))
     # The budgets reach the paper front's longest duration (its feasible members', else all).
     longest = float(paper.objectives[feasible if feasible.size else slice(None), 0].max())
     if found:
@@ -201,9 +206,7 @@ def shape_front(
     keep = order[front_mask(F[order], cv[order])]
     F, cv = F[keep], cv[keep]
     choice = fuzzy_select(F, cv)
-    steps_min = [s.duration for s in solves if s.feasible]
     ok = cv == 0
-    paper_pool = feasible if feasible.size else np.arange(len(paper))
     return ShapeFront(
         members=tuple(members[i] for i in keep),
         family=tuple(family[i] for i in keep),
@@ -213,10 +216,10 @@ def shape_front(
         membership=choice.membership,
         selected=choice.index,
         hypervolume=float(hypervolume_2d(F[ok], problem.reference_point)) if ok.any() else 0.0,
-        min_time=float(min(steps_min)) if steps_min else float("nan"),
-        paper_min_time=float(paper.objectives[paper_pool, 0].min())
-        if feasible.size
-        else float("nan"),
+        min_time=min((f[0].duration for f in found), default=float("nan")),
+        paper_min_time=(
+            float(paper.objectives[feasible, 0].min()) if feasible.size else float("nan")
+        ),
         solves=tuple(solves),
         steps=counts,
         seconds=time.perf_counter() - start,
