@@ -14,8 +14,9 @@ from .optimize.cmopso import History
 from .optimize.front import Front, Metrics, PlanStatus
 from .optimize.problem import Evaluation, TrajectoryProblem
 from .optimize.refine import Refinement
-from .optimize.shape.front import ShapeFront, Trajectory
+from .optimize.shape.front import ShapeFront
 from .trajectory.spline import ViaPointSpline
+from .trajectory.steps import Trajectory
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike

@@ -35,7 +35,7 @@ from ..inputs import PlanInputs
 from ..optimize.shape.front import ShapeFront
 from ..result import PlanResult
 from ..trajectory.spline import ViaPointSpline, sample_count
-from ..trajectory.steps import JerkStepTrajectory
+from ..trajectory.steps import JerkStepTrajectory, Trajectory
 
 __all__ = [
     "MAX_CSV_ROWS",
@@ -103,7 +103,7 @@ def _positive(name: str, value: object, unit: str) -> float:
 
 
 def joint_trajectory(
-    trajectory: ViaPointSpline | JerkStepTrajectory,
+    trajectory: Trajectory,
     joint_names: Sequence[str],
     dt: float = 0.01,
     max_points: int = MAX_CSV_ROWS,
@@ -162,7 +162,7 @@ def joint_trajectory(
 
 
 def samples_table(
-    trajectory: ViaPointSpline | JerkStepTrajectory,
+    trajectory: Trajectory,
     rate_hz: float = 1000.0,
     units: str = "rad",
     joint_names: Sequence[str] | None = None,
@@ -210,7 +210,7 @@ def samples_table(
 
 def write_csv(
     path: str | os.PathLike[str],
-    trajectory: ViaPointSpline | JerkStepTrajectory,
+    trajectory: Trajectory,
     rate_hz: float = 1000.0,
     units: str = "rad",
     joint_names: Sequence[str] | None = None,
@@ -333,7 +333,7 @@ def inputs_dict(inputs: PlanInputs) -> dict:
     }
 
 
-def trajectory_dict(trajectory: ViaPointSpline | JerkStepTrajectory) -> dict:
+def trajectory_dict(trajectory: Trajectory) -> dict:
     """One trajectory of either family as JSON-ready types, with ``family`` (``"paper"`` or
     ``"jerk-step"``), ``via`` (n, dof) rad (where the via-points are passed), ``via_times``,
     ``duration`` and ``jerk_rms`` per joint, and what rebuilds it
@@ -367,9 +367,7 @@ def trajectory_dict(trajectory: ViaPointSpline | JerkStepTrajectory) -> dict:
     }
 
 
-def trajectory_from_dict(
-    data: dict, boundary: BoundaryConditions | None = None
-) -> ViaPointSpline | JerkStepTrajectory:
+def trajectory_from_dict(data: dict, boundary: BoundaryConditions | None = None) -> Trajectory:
     """The trajectory :func:`trajectory_dict` wrote (``result.json``'s ``trajectory`` and every
     member of ``shape.members``), rebuilt to be sampled again. A paper-family member with end
     conditions other than zero needs its ``boundary`` (``result.json``'s ``inputs``)."""

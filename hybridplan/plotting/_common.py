@@ -11,8 +11,7 @@ import numpy as np
 from ..config import Limits
 from ..errors import InvalidInput
 from ..optimize.front import Front
-from ..trajectory.spline import ViaPointSpline
-from ..trajectory.steps import JerkStepTrajectory
+from ..trajectory.steps import Trajectory
 
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
     from matplotlib.figure import Figure
@@ -54,11 +53,8 @@ def check_selected(selected: object, m: int) -> int | None:
     return int(selected)
 
 
-TRAJECTORY_TYPES = (ViaPointSpline, JerkStepTrajectory)
-
-
-def check_trajectory(name: str, trajectory: object) -> ViaPointSpline | JerkStepTrajectory:
-    if not isinstance(trajectory, TRAJECTORY_TYPES):
+def check_trajectory(name: str, trajectory: object) -> Trajectory:
+    if not isinstance(trajectory, Trajectory):
         raise InvalidInput(
             f"{name} must be a hybridplan.ViaPointSpline or JerkStepTrajectory, got "
             f"{type(trajectory).__name__}"

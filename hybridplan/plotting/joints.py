@@ -9,7 +9,7 @@ import numpy as np
 from ..config import Limits
 from ..errors import InvalidInput
 from ..trajectory.spline import TrajectorySamples, ViaPointSpline
-from ..trajectory.steps import JerkStepTrajectory
+from ..trajectory.steps import Trajectory
 from ._common import (
     DEG_UNITS,
     ORDER_NAMES,
@@ -36,7 +36,7 @@ def _limit_band(limits: Limits, order: int) -> tuple[np.ndarray, np.ndarray] | N
 
 
 def plot_joints(
-    trajectory: ViaPointSpline | JerkStepTrajectory,
+    trajectory: Trajectory,
     limits: Limits | None = None,
     order: int = 0,
     deg: bool = True,
@@ -83,7 +83,7 @@ def plot_joints(
 
 def _draw_joint_order(
     ax: Axes,
-    trajectory: ViaPointSpline | JerkStepTrajectory,
+    trajectory: Trajectory,
     samples: TrajectorySamples,
     limits: Limits | None,
     order: int,
@@ -141,7 +141,7 @@ def _draw_joint_order(
 
 
 def plot_joint_kinematics(
-    trajectory: ViaPointSpline | JerkStepTrajectory,
+    trajectory: Trajectory,
     limits: Limits | None = None,
     deg: bool = True,
     dt: float = 0.01,

@@ -12,9 +12,8 @@ from .._validation import as_float_array
 from ..collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sphere, as_obstacles
 from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
-from ..trajectory.spline import ViaPointSpline
-from ..trajectory.steps import JerkStepTrajectory
-from ._common import TRAJECTORY_TYPES, check_trajectory, figure
+from ..trajectory.steps import Trajectory
+from ._common import check_trajectory, figure
 
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
     from matplotlib.figure import Figure
@@ -24,9 +23,7 @@ if TYPE_CHECKING:  # only for annotations; never imported at run time by this mo
 # ---------------------------------------------------------------------------- Cartesian space
 
 
-def _check_labelled(
-    name: str, items: object
-) -> list[tuple[ViaPointSpline | JerkStepTrajectory, str]]:
+def _check_labelled(name: str, items: object) -> list[tuple[Trajectory, str]]:
     """``[(ViaPointSpline, label), ...]``, non-empty."""
     if not isinstance(items, Sequence) or isinstance(items, str) or not items:
         raise InvalidInput(
@@ -36,7 +33,7 @@ def _check_labelled(
     out = []
     for i, item in enumerate(items):
         ok = isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], str)
-        if not ok or not isinstance(item[0], TRAJECTORY_TYPES):
+        if not ok or not isinstance(item[0], Trajectory):
             raise InvalidInput(
                 f"{name}[{i}] must be a (ViaPointSpline, label) pair, got {item!r:.80}"
             )
@@ -54,23 +51,19 @@ def _check_robot(robot: object, dof: int | None = None) -> Robot:
     return robot
 
 
-def _tool_positions(
-    robot: Robot, trajectory: ViaPointSpline | JerkStepTrajectory, t: np.ndarray
-) -> np.ndarray:
+def _tool_positions(robot: Robot, trajectory: Trajectory, t: np.ndarray) -> np.ndarray:
     """World position ``(k, 3)`` (m) of the robot's last link frame at times ``t``."""
     return robot.forward_kinematics_batch(trajectory(t))[:, -1, :3, 3]
 
 
-def _sample_times(trajectory: ViaPointSpline | JerkStepTrajectory, dt: float) -> np.ndarray:
+def _sample_times(trajectory: Trajectory, dt: float) -> np.ndarray:
     if not (np.isfinite(dt) and dt > 0):
         raise InvalidInput(f"dt must be a positive number of seconds, got {dt}")
     count = max(int(np.ceil(trajectory.duration / dt)), 1)
     return np.linspace(0.0, trajectory.duration, count + 1)
 
 
-def plot_cartesian(
-    robot: Robot, trajectory: ViaPointSpline | JerkStepTrajectory, dt: float = 0.01
-) -> Figure:
+def plot_cartesian(robot: Robot, trajectory: Trajectory, dt: float = 0.01) -> Figure:
     """x, y and z of the end effector over time, one panel each (paper Fig. 12).
 
     The end effector is the last of ``robot.link_frames`` (the tool frame by default), in the
@@ -221,7 +214,7 @@ def _instant_times(instants: object, duration: float) -> np.ndarray:
 def plot_path_3d(
     robot: Robot,
     links: Sequence[LinkBox],
-    trajectories: Sequence[tuple[ViaPointSpline | JerkStepTrajectory, str]],
+    trajectories: Sequence[tuple[Trajectory, str]],
     obstacles: object = (),
     instants: int | Sequence[float] = 5,
     dt: float = 0.02,
@@ -360,7 +353,7 @@ def plot_path_3d(
 
 def plot_clearance(
     checker: CollisionChecker,
-    trajectories: Sequence[tuple[ViaPointSpline | JerkStepTrajectory, str]],
+    trajectories: Sequence[tuple[Trajectory, str]],
     margin: float = 0.0,
     certified: float | Sequence[float | None] | None = None,
     samples: int = 1000,

@@ -26,7 +26,13 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from ..errors import InvalidInput
-from .spline import MAX_SAMPLES, TrajectorySamples, evaluation_times, sample_times
+from .spline import (
+    MAX_SAMPLES,
+    TrajectorySamples,
+    ViaPointSpline,
+    evaluation_times,
+    sample_times,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,3 +161,8 @@ class JerkStepTrajectory:
     def to_ppoly(self) -> PPoly:
         """The trajectory as a ``scipy.interpolate.PPoly`` (cubic pieces, time in s)."""
         return PPoly(self._ppoly.c.copy(), self.times.copy(), extrapolate=False)
+
+
+# A trajectory of either family: what plan() returns as PlanResult.trajectory and what the
+# exports and figures take.
+Trajectory = ViaPointSpline | JerkStepTrajectory

@@ -20,16 +20,13 @@ import numpy as np
 
 from ...config import ShapeConfig
 from ...errors import InvalidInput
-from ...trajectory.spline import ViaPointSpline
-from ...trajectory.steps import JerkStepTrajectory
+from ...trajectory.steps import JerkStepTrajectory, Trajectory
 from ..front import Front
 from ..pareto import front_mask, fuzzy_select, hypervolume_2d
 from ..problem import TrajectoryProblem
 from ..refine.records import SolveOutcome
 from .exchange import StepExchange
 from .program import Objective, StepProgram
-
-Trajectory = ViaPointSpline | JerkStepTrajectory
 
 
 class Family(enum.Enum):
