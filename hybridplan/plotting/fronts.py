@@ -13,6 +13,7 @@ from ..errors import InvalidInput
 from ..optimize.cmopso import History
 from ..optimize.front import Front
 from ..optimize.pareto import relative_gaps
+from ..optimize.shape.front import Family
 from ._common import DEG_UNITS, SI_UNITS, angle_factor, check_front, check_selected, figure
 
 if TYPE_CHECKING:  # only for annotations; never imported at run time by this module's import
@@ -56,6 +57,15 @@ def _extra_fronts(reference: object, labels: Sequence[str] | None) -> list[tuple
 def _mark_selected(ax, x: float, y: float, label: str) -> None:
     """The selected member as a large star (one style for every figure)."""
     ax.plot([x], [y], "*", ms=16, color="C3", mec="k", zorder=5, gid="selected", label=label)
+
+
+def _label_front_axes(ax, unit: str, title: str) -> None:
+    """Axis labels (S1 in s, S2 in ``unit``), title, grid and legend of a front figure."""
+    ax.set_xlabel("S1: duration T (s)")
+    ax.set_ylabel(f"S2: jerk index ({unit})")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right")
 
 
 def plot_front(
@@ -132,11 +142,7 @@ def plot_front(
         t, s2 = F[sel, 0], F[sel, 1] * k
         mark = f"selected: member {sel + 1} (T = {t:.3f} s, S2 = {s2:.4g} {unit})"
         _mark_selected(ax, t, s2, mark)
-    ax.set_xlabel("S1: duration T (s)")
-    ax.set_ylabel(f"S2: jerk index ({unit})")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right")
+    _label_front_axes(ax, unit, title)
     return fig
 
 
@@ -189,8 +195,8 @@ def plot_shape_front(result: PlanResult, deg: bool = True, title: str | None = N
     F = shape.objectives
     feasible = shape.violation == 0
     ax.plot(F[feasible, 0], F[feasible, 1] * k, "-", lw=1, color="C0", gid="front")
-    for name, color in (("paper", "C2"), ("jerk-step", "C0")):
-        mine = feasible & np.array([f.value == name for f in shape.family], bool)
+    for family, color in ((Family.PAPER, "C2"), (Family.JERK_STEP, "C0")):
+        mine = feasible & np.array([f is family for f in shape.family], bool)
         if mine.any():
             ax.plot(
                 F[mine, 0],
@@ -199,17 +205,13 @@ def plot_shape_front(result: PlanResult, deg: bool = True, title: str | None = N
                 ms=4,
                 color=color,
                 gid="front",
-                label=f"both families: {name} ({int(mine.sum())})",
+                label=f"both families: {family.value} ({int(mine.sum())})",
             )
     if feasible[shape.selected]:
         t, s2 = F[shape.selected, 0], F[shape.selected, 1] * k
         family = shape.family[shape.selected].value
         _mark_selected(ax, t, s2, f"selected: {family} (T = {t:.3f} s, S2 = {s2:.4g} {unit})")
-    ax.set_xlabel("S1: duration T (s)")
-    ax.set_ylabel(f"S2: jerk index ({unit})")
-    ax.set_title(title or "Pareto front with shape freedom")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right")
+    _label_front_axes(ax, unit, title or "Pareto front with shape freedom")
     return fig
 
 
