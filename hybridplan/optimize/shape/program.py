@@ -152,8 +152,7 @@ class StepProgram:
         a = ca.SX.sym("a", dof, k + 1)
         j = ca.SX.sym("j", dof, k)
         budget = ca.SX.sym("budget")
-        # Step lengths: a fixed fraction of their segment's duration.
-        # (1, K), each step depending on its own segment's duration only.
+        # Step lengths (1, K): each a fixed fraction of its own segment's duration.
         step = ca.reshape(h[self.owner.tolist()], 1, k) * ca.DM(self.fraction[None, :])
         dt = ca.repmat(step, dof, 1)
         q0, v0, a0 = q[:, :-1], v[:, :-1], a[:, :-1]
@@ -265,6 +264,12 @@ class StepProgram:
         self.ubx = np.concatenate(
             [np.full(n - 1, np.inf)] + [b.ravel(order="F") for b in hi + [jhi]]
         )
+        # With the running jerk integrals: e_0 = 0, the rest unbounded (a sum of squares needs
+        # no bound, and a bound at the first, jerk-free step would sit degenerate at zero).
+        e_low, e_high = np.zeros(self.dof * (k + 1)), np.zeros(self.dof * (k + 1))
+        e_low[self.dof :], e_high[self.dof :] = -np.inf, np.inf
+        self._all_lbx = np.concatenate([self.lbx, e_low])
+        self._all_ubx = np.concatenate([self.ubx, e_high])
 
     def node_times(self, via_times: np.ndarray) -> np.ndarray:
         """``(K + 1,)`` node times for via-points passed at ``via_times``."""
@@ -322,16 +327,12 @@ class StepProgram:
         start_motion = self.unpack(x0)
         running = np.cumsum(start_motion.jerk**2 * start_motion.spans[:, None], axis=0)
         energy0 = np.vstack([np.zeros((1, self.dof)), running]).ravel()  # column-major (dof, K+1)
-        # e_0 = 0; the rest unbounded (a sum of squares needs no bound, and a bound at the
-        # first, jerk-free step would sit degenerate at zero).
-        e_low, e_high = np.zeros(energy0.size), np.zeros(energy0.size)
-        e_low[self.dof :], e_high[self.dof :] = -np.inf, np.inf
         start = time.perf_counter()
         sol = solver(
             x0=np.concatenate([x0, energy0]),
             p=np.concatenate(p),
-            lbx=np.concatenate([self.lbx, e_low]),
-            ubx=np.concatenate([self.ubx, e_high]),
+            lbx=self._all_lbx,
+            ubx=self._all_ubx,
             lbg=lbg,
             ubg=ubg,
         )
