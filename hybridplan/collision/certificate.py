@@ -2,15 +2,16 @@
 
 Paper section 4.1 takes the minimum GJK distance over link-obstacle pairs and over time
 (eq. 14). "Over time" means the continuous motion, not only samples. A revolute joint ``j``
-turning by ``dq_j`` moves any point of the links it carries at most ``|dq_j| R_j``, with ``R_j``
-the largest distance from the joint's origin to such a point (a constant of the chain,
-:func:`.kinematics.lever_arms`). On a stretch of a knot span, in its local coordinate ``u``, no
-point of the arm therefore moves farther than ``sum_j max|dq_j/du| R_j``, the derivative
-bounded by the Bernstein hull of its restriction to the stretch: a property of the geometric
-path, unchanged by time scaling. Distance is 1-Lipschitz in the points' positions, so between
-two samples the clearance is at least ``(d_0 + d_1 - motion) / 2``. That bound, minimised over
-the intervals, is the *certified* clearance. Intervals whose bound is inconclusive are bisected,
-down to a motion of ``resolution`` metres, so far from the obstacles a few samples suffice.
+turning by ``dq_j`` moves a point at most ``|dq_j|`` times its distance from the joint's axis.
+On a stretch of a knot span, in its local coordinate ``u``, no point of link box ``l``
+therefore moves farther than ``sum_j max|dq_j/du| A_lj``, the derivative bounded by the
+Bernstein hull of its restriction to the stretch and ``A_lj`` a bound on the box's distance from
+the axis over the stretch (:func:`link_motion`): a property of the geometric path, unchanged by
+time scaling. Distance is 1-Lipschitz in the points' positions, so between two samples the
+clearance of box ``l`` is at least ``(d_0 + d_1 - motion_l) / 2``. That bound, minimised over
+the boxes and intervals, is the *certified* clearance. Intervals whose bound is inconclusive
+are bisected, down to a motion of ``resolution`` metres, so far from the obstacles a few samples
+suffice.
 
 The distances at the samples come from a :class:`SampledGeometry` (the collision checker):
 bounds from its broad phase settle most intervals, exact GJK distances the rest.
@@ -60,10 +61,14 @@ class SampledGeometry(Protocol):
 
     links: tuple
     parts: tuple
+    self_pairs: list[tuple[int, int]]
     lever_arms: np.ndarray
+    link_lever_arms: np.ndarray
     resolution: float
 
     def link_frames(self, Q: np.ndarray) -> Frames: ...
+
+    def motion_frames(self, Q: np.ndarray) -> tuple[Frames, np.ndarray]: ...
 
     def bound_pairs(self, frames: Frames) -> tuple[np.ndarray, np.ndarray]: ...
 
@@ -126,6 +131,12 @@ def clearance(
         could hold the minimum down to ``resolution``.
     fine : Fine, optional
         Resolve small clearances further (``None``: the geometry's resolution everywhere).
+
+    The bound of an interval is taken per *group* of pairs that move alike: the pairs of one
+    link box with the obstacles (which change at most as fast as that box moves,
+    :func:`link_motion`), and each self-collision pair (half its distance: at most the mean of
+    its two boxes' motions). A box near the base that passes close to an obstacle is thus
+    certified with its own small motion, not the wrist's.
     """
     m, n_spans = coeffs.shape[:2]
     stop_above = np.broadcast_to(np.asarray(stop_above, float), (m,))
@@ -142,16 +153,18 @@ def clearance(
     # The lower bounds settle most intervals of the first grid; exact distances are computed
     # only at the ends of the others: those whose bound falls below the stop level or below
     # the trajectory's smallest upper bound (where its minimum may lie).
-    frames = geometry.link_frames(positions(coeffs, cand, span, x))
+    frames, axis = geometry.motion_frames(positions(coeffs, cand, span, x))
     lower, upper = geometry.bound_pairs(frames)
-    lb = lower.min(axis=1, initial=np.inf)
+    groups = _Groups(geometry)
+    lb = groups.least(lower)
     cap = np.full(m, np.inf)
     np.minimum.at(cap, cand, upper.min(axis=1, initial=np.inf))
     cap = np.minimum(cap, stop_above)
     same = np.flatnonzero(step[:-1] == step[1:])
     ic, js, x0, x1 = cand[same], span[same], x[same], x[same + 1]
-    motion = motion_bound(geometry.lever_arms, coeffs, ic, js, x0, x1)
-    loose = 0.5 * (lb[same] + lb[same + 1] - motion) <= cap[ic]
+    a0, a1 = axis[same], axis[same + 1]
+    motion = groups.motion(link_motion(geometry.link_lever_arms, coeffs, ic, js, x0, x1, a0, a1))
+    loose = _bound(lb[same], lb[same + 1], motion) <= cap[ic]
     needed = np.zeros(x.size, bool)
     needed[same[loose]] = True
     needed[same[loose] + 1] = True
@@ -163,37 +176,71 @@ def clearance(
         subbounds = (lower[pick], upper[pick])
         # Exact only below the level that could decide the certificate of a neighbour.
         reach = np.zeros(m)
-        np.maximum.at(reach, ic, motion)
+        np.maximum.at(reach, ic, motion.max(axis=1, initial=0.0))
         dist[pick] = _sample(
-            geometry, coeffs, cand[pick], span[pick], x[pick], cap + reach, state, sub, subbounds
+            geometry, groups, cand[pick], span[pick], x[pick], cap + reach, state, sub, subbounds
         )
     d0, d1 = dist[same], dist[same + 1]
     certified = np.full(m, np.inf)
     best = state.best
     while ic.size:
-        bound = 0.5 * (d0 + d1 - motion)
+        bound = _bound(d0, d1, motion)
         # Settled: the bound clears the stop level, cannot beat the best sample (so it does
         # not decide the minimum), or the interval is already as fine as the resolution; or a
         # sample of the trajectory is already below a finite stop level.
-        fine_enough = motion <= geometry.resolution
+        arm = motion.max(axis=1, initial=0.0)  # how far the arm moves on the interval
+        fine_enough = arm <= geometry.resolution
         if fine is not None:
-            fine_enough &= (bound >= fine.below) | (motion <= fine.resolution)
+            fine_enough &= (bound >= fine.below) | (arm <= fine.resolution)
         settled = (bound > stop_above[ic]) | (bound >= best[ic]) | fine_enough
         settled |= np.isfinite(stop_above[ic]) & (best[ic] <= stop_above[ic])
         np.minimum.at(certified, ic[settled], bound[settled])
         keep = ~settled
-        ic, js, x0, x1, d0, d1 = (v[keep] for v in (ic, js, x0, x1, d0, d1))
+        ic, js, x0, x1, d0, d1, a0, a1 = (v[keep] for v in (ic, js, x0, x1, d0, d1, a0, a1))
         if ic.size:
             xm = 0.5 * (x0 + x1)
-            dm = _sample(geometry, coeffs, ic, js, xm, best, state)
+            mid, am = geometry.motion_frames(positions(coeffs, ic, js, xm))
+            dm = _sample(geometry, groups, ic, js, xm, best, state, mid)
             ic, js = np.concatenate([ic, ic]), np.concatenate([js, js])
             x0, x1 = np.concatenate([x0, xm]), np.concatenate([xm, x1])
             d0, d1 = np.concatenate([d0, dm]), np.concatenate([dm, d1])
-            motion = motion_bound(geometry.lever_arms, coeffs, ic, js, x0, x1)
+            a0, a1 = np.concatenate([a0, am]), np.concatenate([am, a1])
+            motion = groups.motion(
+                link_motion(geometry.link_lever_arms, coeffs, ic, js, x0, x1, a0, a1)
+            )
     times = np.concatenate([np.zeros((m, 1)), np.cumsum(spans, axis=1)], axis=1)
     rows = np.arange(m)
     when = times[rows, state.span] + state.x * spans[rows, np.minimum(state.span, n_spans - 1)]
     return Clearance(np.minimum(certified, best), best, when, state.samples, state.gjk)
+
+
+def _bound(d0: np.ndarray, d1: np.ndarray, motion: np.ndarray) -> np.ndarray:
+    """The certificate of intervals ``(p,)``: per group of pairs, the smallest distance between
+    samples with distances ``d0``, ``d1`` ``(p, G)`` that move at most ``motion`` ``(p, G)``
+    apart is at least ``(d0 + d1 - motion) / 2``; the least over the groups."""
+    return (0.5 * (d0 + d1 - motion)).min(axis=1, initial=np.inf)
+
+
+class _Groups:
+    """The pairs of :meth:`SampledGeometry.bound_pairs` grouped by how fast they can change:
+    one group per link box (its pairs with every obstacle part), then one per self-collision
+    pair."""
+
+    def __init__(self, geometry: SampledGeometry) -> None:
+        self.n_links, self.n_parts = len(geometry.links), len(geometry.parts)
+        self.self_pairs = np.array(geometry.self_pairs, int).reshape(-1, 2)
+
+    def least(self, values: np.ndarray) -> np.ndarray:
+        """``(k, G)``: the smallest value of each group, from every pair's ``(k, P)``."""
+        split = self.n_links * self.n_parts
+        per_link = values[:, :split].reshape(values.shape[0], self.n_links, self.n_parts)
+        return np.concatenate([per_link.min(axis=2, initial=np.inf), values[:, split:]], axis=1)
+
+    def motion(self, links: np.ndarray) -> np.ndarray:
+        """``(p, G)`` from the boxes' motions ``(p, L)``: half a self distance changes at most
+        by the mean of its two boxes' motions."""
+        a, b = self.self_pairs.T
+        return np.concatenate([links, 0.5 * (links[:, a] + links[:, b])], axis=1)
 
 
 def pair_profiles(
@@ -231,18 +278,38 @@ def travel_bound(coeffs: np.ndarray, lever_arms: np.ndarray) -> np.ndarray:
     return np.abs(rate).max(axis=-1) @ lever_arms
 
 
-def motion_bound(
-    lever_arms: np.ndarray,
+def link_motion(
+    arms: np.ndarray,
     coeffs: np.ndarray,
     cand: np.ndarray,
     span: np.ndarray,
     x0: np.ndarray,
     x1: np.ndarray,
+    axis0: np.ndarray,
+    axis1: np.ndarray,
 ) -> np.ndarray:
-    """Bound on how far any point of the arm moves between ``x0`` and ``x1`` of a span:
-    ``sum_j max |dq_j/du| R_j`` over the sub-interval (``u`` in ``[0, 1]``), with the
-    derivative bounded by the Bernstein hull of its restriction to that sub-interval, which
-    tightens as intervals shrink."""
+    """Bound ``(p, L)`` on how far any point of each link box moves between ``x0`` and ``x1``
+    of a span.
+
+    With ``h_j`` a bound on ``|dq_j/du|`` over the sub-interval (``u`` in ``[0, 1]``; the
+    Bernstein hull of the derivative's restriction to it, which tightens as intervals shrink),
+    box ``l`` moves at most ``sum_j h_j A_lj``, where ``A_lj`` bounds the distance of the box
+    from joint ``j``'s axis on the whole interval: its value at either end (``axis0``,
+    ``axis1`` ``(p, L, dof)``, :func:`.kinematics.axis_distances`) grows by at most the box's
+    motion relative to joint ``j``'s frame, ``sum_{k>j} h_k R_lk``, and never exceeds the
+    configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
+    hull = _rate_hull(coeffs, cand, span, x0, x1)  # (p, dof)
+    own = hull[:, None, :] * arms[None]  # (p, L, dof): h_k R_lk
+    later = np.cumsum(own[..., ::-1], axis=-1)[..., ::-1] - own  # sum over k > j
+    lever = np.minimum(np.minimum(axis0, axis1) + later, arms[None])
+    return np.einsum("pj,plj->pl", hull, lever)
+
+
+def _rate_hull(
+    coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x0: np.ndarray, x1: np.ndarray
+) -> np.ndarray:
+    """``(p, dof)`` bound on ``|dq_j/du|`` between ``x0`` and ``x1`` of a span, ``u`` in
+    ``[0, 1]`` on that sub-interval: the Bernstein hull of the derivative's restriction."""
     c = np.moveaxis(coeffs[cand, span], 1, -1)  # (p, dof, 6)
     v = derivative_coeffs(c, 1)  # (p, dof, 5): dq/dx
     # Taylor shift to x0 (repeated synthetic division), then scale to the sub-interval.
@@ -256,8 +323,7 @@ def motion_bound(
     for r in range(5):
         a[..., r] = a[..., r] * power
         power = power * width
-    hull = np.abs(a @ _BERNSTEIN_4).max(axis=-1)  # (p, dof): max |dq/du| on the interval
-    return hull @ lever_arms
+    return np.abs(a @ _BERNSTEIN_4).max(axis=-1)
 
 
 def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -272,22 +338,21 @@ def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndar
 
 def _sample(
     geometry: SampledGeometry,
-    coeffs: np.ndarray,
+    groups: _Groups,
     cand: np.ndarray,
     span: np.ndarray,
     x: np.ndarray,
     cap: np.ndarray,
     state: _Search,
-    frames: tuple[np.ndarray, np.ndarray] | None = None,
+    frames: Frames,
     bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Distances at the points ``(cand, span, x)``, exact below ``cap[cand]``; records the
-    best sample of each trajectory in ``state``. ``frames``/``bounds`` may be passed when
-    already computed for these points."""
-    if frames is None:
-        frames = geometry.link_frames(positions(coeffs, cand, span, x))
+    """Each group's distance ``(k, G)`` at the points ``(cand, span, x)`` with link ``frames``,
+    exact below ``cap[cand]``; records the best sample of each trajectory in ``state``.
+    ``bounds`` may be passed when already computed for these frames."""
     value, calls = geometry.pair_distances(frames, cap[cand], bounds, owner=cand)
-    d = value.min(axis=1, initial=np.inf)
+    per_group = groups.least(value)
+    d = per_group.min(axis=1, initial=np.inf)
     np.add.at(state.samples, cand, 1)
     np.add.at(state.gjk, cand, calls)
     order = np.lexsort((d, cand))
@@ -296,7 +361,7 @@ def _sample(
     state.best[cand[first]] = d[first]
     state.span[cand[first]] = span[first]
     state.x[cand[first]] = x[first]
-    return d
+    return per_group
 
 
 class _Search:

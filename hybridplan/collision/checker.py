@@ -25,7 +25,7 @@ from ..robot import LinkBox, Robot
 from . import certificate
 from .broadphase import PairBounds
 from .certificate import Clearance, Frames, Profiles
-from .kinematics import lever_arms, link_frames, pose_stack
+from .kinematics import axis_distances, link_frames, link_lever_arms, pose_stack
 from .narrowphase import NarrowPhase
 from .shapes import as_obstacles
 
@@ -105,7 +105,8 @@ class CollisionChecker:
             np.arange(len(listed)), [len(as_obstacles(item)) for item in listed]
         ).astype(int)
         self.resolution = float(resolution)
-        self.lever_arms = lever_arms(robot, self.links)
+        self.link_lever_arms = link_lever_arms(robot, self.links)  # (L, dof)
+        self.lever_arms = self.link_lever_arms.max(axis=0, initial=0.0)
         unbounded = np.flatnonzero(~np.isfinite(self.lever_arms) | (self.lever_arms > 1e6))
         if unbounded.size:
             j = int(unbounded[0])
@@ -141,6 +142,11 @@ class CollisionChecker:
     def link_frames(self, Q: np.ndarray) -> Frames:
         """Rotations ``(k, L, 3, 3)`` and centres ``(k, L, 3)`` of the link boxes."""
         return link_frames(self.robot, self.links, Q)
+
+    def motion_frames(self, Q: np.ndarray) -> tuple[Frames, np.ndarray]:
+        """:meth:`link_frames` and each box's distance from each joint's axis, ``(k, L, dof)``
+        (:func:`.kinematics.axis_distances`): the lever arms of the configuration."""
+        return axis_distances(self.robot, self.links, self.link_lever_arms, Q)
 
     def bound_pairs(self, frames: Frames) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds ``(k, P)`` on every pair's distance (:class:`PairBounds`)."""

@@ -99,9 +99,14 @@ def link_frames(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rotations ``(k, L, 3, 3)`` and centres ``(k, L, 3)`` of the link boxes ``links`` for
     configurations ``Q (k, dof)``."""
-    rots, origins = joint_frames(robot, Q)
-    R = np.empty((Q.shape[0], len(links), 3, 3))
-    p = np.empty((Q.shape[0], len(links), 3))
+    return _box_frames(*joint_frames(robot, Q), links, Q.shape[0])
+
+
+def _box_frames(
+    rots: np.ndarray, origins: np.ndarray, links: Sequence[LinkBox], k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    R = np.empty((k, len(links), 3, 3))
+    p = np.empty((k, len(links), 3))
     for i, box in enumerate(links):
         Rj = rots[:, box.joint]
         R[:, i] = _right_multiply(Rj, box.placement[:3, :3])
@@ -109,10 +114,10 @@ def link_frames(
     return R, p
 
 
-def lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
-    """``R_j`` ``(dof,)``: an upper bound, valid in every configuration, on the distance from
-    joint ``j``'s origin to any point of the boxes it moves (1 for prismatic joints, whose motion
-    moves every carried point at the joint's own speed)."""
+def link_lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
+    """``R_lj`` ``(L, dof)``: an upper bound, valid in every configuration, on the distance from
+    joint ``j``'s origin to any point of box ``l`` (0 where joint ``j`` does not move the box, 1
+    for prismatic joints, whose motion moves every carried point at the joint's own speed)."""
     poses = joint_poses(robot, np.zeros((1, robot.dof)))[0]
     origins = poses[:, :3, 3]
     kinds = _joint_kinds(robot)
@@ -123,14 +128,46 @@ def lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
         if kind == "P":
             stroke = np.max(np.abs(robot.position_limits[j]))
             step[j - 1] += stroke
-    out = np.zeros(robot.dof)
-    for j in range(robot.dof):
-        if kinds[j][0] == "P":
-            out[j] = 1.0
-            continue
-        for box in links:
-            if box.joint < j:
+    out = np.zeros((len(links), robot.dof))
+    for i, box in enumerate(links):
+        for j in range(box.joint + 1):
+            if kinds[j][0] == "P":
+                out[i, j] = 1.0
                 continue
             reach = step[j : box.joint].sum() + np.linalg.norm(box.placement[:3, 3])
-            out[j] = max(out[j], reach + box.bounding_radius)
+            out[i, j] = reach + box.bounding_radius
     return out
+
+
+def lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
+    """``R_j`` ``(dof,)``: an upper bound, valid in every configuration, on the distance from
+    joint ``j``'s origin to any point of the boxes it moves (the largest of
+    :func:`link_lever_arms` over the boxes)."""
+    return link_lever_arms(robot, links).max(axis=0, initial=0.0)
+
+
+def axis_distances(
+    robot: Robot, links: Sequence[LinkBox], arms: np.ndarray, Q: np.ndarray
+) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+    """:func:`link_frames` and, per box ``l`` and revolute joint ``j`` moving it, a bound on the
+    distance from the joint's axis to any point of the box, ``A (k, L, dof)``: the distance of
+    the box centre from the axis plus the box's bounding radius, never more than the
+    configuration-free lever arms ``arms`` (:func:`link_lever_arms`, which ``A`` holds for the
+    other joints).
+
+    A revolute joint turning at ``dq_j/dt`` moves a point at ``|dq_j/dt|`` times its distance
+    from the axis, so these are the lever arms of the configuration, 2-3 times tighter than the
+    configuration-free ones on the PUMA 560's paths."""
+    rots, origins = joint_frames(robot, Q)
+    R, p = _box_frames(rots, origins, links, Q.shape[0])
+    out = np.broadcast_to(arms, (Q.shape[0],) + arms.shape).copy()
+    for j, (kind, axis) in enumerate(_joint_kinds(robot)):
+        carried = [i for i, box in enumerate(links) if box.joint >= j]
+        if kind != "R" or not carried:
+            continue
+        rel = p[:, carried] - origins[:, j, None]  # (k, C, 3)
+        along = np.einsum("kci,ki->kc", rel, rots[:, j, :, axis])
+        off = np.sqrt(np.maximum(np.einsum("kci,kci->kc", rel, rel) - along**2, 0.0))
+        radius = np.array([links[i].bounding_radius for i in carried])
+        out[:, carried, j] = np.minimum(off + radius, arms[carried, j])
+    return (R, p), out

@@ -290,6 +290,70 @@ def test_lever_arms_bound_the_speed_of_every_box_corner(which):
     assert worst > 0.3
 
 
+@pytest.mark.parametrize("which", ["puma560", "toy"])
+def test_axis_distances_bound_each_box_corner_speed(which):
+    # The lever arms of a configuration, per box: the speed of every corner of box l at q is at
+    # most sum_j |qdot_j| A_lj(q), and A is never looser than the configuration-free arms.
+    rng = np.random.default_rng(6)
+    robot, links = (ROBOT, LINKS) if which == "puma560" else (toy_robot(rng), toy_links(rng))
+    arms = kinematics.link_lever_arms(robot, links)
+    assert np.allclose(arms.max(axis=0), kinematics.lever_arms(robot, links))
+    low, high = robot.position_limits.T
+    Q = rng.uniform(low + 1e-3, high - 1e-3, (60, robot.dof))
+    (R, p), A = kinematics.axis_distances(robot, links, arms, Q)
+    assert np.all(A <= arms + 1e-12) and np.all(A >= 0)
+    R_plain, p_plain = kinematics.link_frames(robot, links, Q)
+    np.testing.assert_allclose(R, R_plain)
+    np.testing.assert_allclose(p, p_plain)
+    eps, ratios = 1e-6, []
+    for q, arm in zip(Q, A, strict=True):
+        qdot = rng.normal(size=robot.dof)
+        fk_plus = robot.forward_kinematics(q + eps * qdot)
+        fk_minus = robot.forward_kinematics(q - eps * qdot)
+        for i, box in enumerate(links):
+            speed = np.linalg.norm(
+                box.corners(fk_plus[box.joint]) - box.corners(fk_minus[box.joint]), axis=1
+            ) / (2 * eps)
+            bound = np.abs(qdot) @ arm[i]
+            assert np.all(speed <= bound * (1 + 1e-6) + 1e-9)
+            ratios.append(bound / (np.abs(qdot) @ arms[i]))
+    # Not vacuous: the configuration's arms are tighter than the fixed ones somewhere.
+    assert min(ratios) < 0.8
+
+
+def test_link_motion_bounds_every_corner_path_between_two_samples():
+    # Independent check: the path length of every box corner, densely sampled, on sub-intervals
+    # of every span of the benchmark's trajectories, against link_motion's bound for that box.
+    checker = col.CollisionChecker(ROBOT, [NEAR_PATH], LINKS)
+    built = build_batch(H_BENCH[:2], VIA, ZERO_BOUNDARY, "free")
+    m, n_spans = built.coeffs.shape[:2]
+    pieces, fine = 8, 400
+    cand = np.repeat(np.arange(m), n_spans * pieces)
+    span = np.tile(np.repeat(np.arange(n_spans), pieces), m)
+    x0 = np.tile(np.arange(pieces) / pieces, m * n_spans)
+    x1 = x0 + 1 / pieces
+    _, a0 = checker.motion_frames(certificate.positions(built.coeffs, cand, span, x0))
+    _, a1 = checker.motion_frames(certificate.positions(built.coeffs, cand, span, x1))
+    bound = certificate.link_motion(
+        checker.link_lever_arms, built.coeffs, cand, span, x0, x1, a0, a1
+    )
+    u = np.linspace(0.0, 1.0, fine + 1)
+    ratios = []
+    for k in range(cand.size):
+        xs = x0[k] + u * (x1[k] - x0[k])
+        at = np.full(xs.size, cand[k]), np.full(xs.size, span[k])
+        Q = certificate.positions(built.coeffs, *at, xs)
+        fk = [ROBOT.forward_kinematics(q) for q in Q]
+        for i, box in enumerate(LINKS):
+            corners = np.array([box.corners(f[box.joint]) for f in fk])  # (n, 8, 3)
+            path = np.linalg.norm(np.diff(corners, axis=0), axis=2).sum(axis=0).max()
+            assert path <= bound[k, i] * (1 + 1e-9) + 1e-12
+            ratios.append(path / bound[k, i])
+    # Tighter than the configuration-free lever arms (about 4.5 times the true path on such
+    # intervals): within a factor 3.3 for the median box.
+    assert np.median(ratios) > 0.3
+
+
 # --- certified clearance against dense sampling ------------------------------------------------
 
 
