@@ -115,6 +115,9 @@ class NarrowPhase:
         n_obs = self.n_parts
         n_link_obs = self.n_links * n_obs
         rot, centre = frames
+        # One transform per link box, set in place: building a coal transform from numpy costs
+        # as much as the GJK solve itself (2.2 against 1.4 us measured), setting one half that.
+        pose, pose_b = coal.Transform3s(), coal.Transform3s()
         started: dict[int, int] = {}  # pair -> the trajectory its request's guess comes from
         for i, p, w in zip(rows.tolist(), pairs.tolist(), whose):
             if p < n_link_obs:
@@ -129,13 +132,16 @@ class NarrowPhase:
                 request.cached_support_func_guess = _SUPPORT_GUESS
             res.clear()
             if p < n_link_obs:
-                pose = coal.Transform3s(rot[i, b], centre[i, b])
+                pose.setRotation(rot[i, b])
+                pose.setTranslation(centre[i, b])
                 value[i, p] = self._pairs[b][o](pose, self._obs_tf[o], request, res)
             else:
                 a, b = self.self_pairs[s]
-                pose_a = coal.Transform3s(rot[i, a], centre[i, a])
-                pose_b = coal.Transform3s(rot[i, b], centre[i, b])
-                value[i, p] = 0.5 * self._self_compute[s](pose_a, pose_b, request, res)
+                pose.setRotation(rot[i, a])
+                pose.setTranslation(centre[i, a])
+                pose_b.setRotation(rot[i, b])
+                pose_b.setTranslation(centre[i, b])
+                value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, request, res)
             request.updateGuess(res)
         return value, np.bincount(rows, minlength=k)
 
