@@ -18,7 +18,7 @@ from ..robot import LinkBox, Robot
 _AXES = {"X": 0, "Y": 1, "Z": 2}
 
 
-def _joint_kinds(robot: Robot) -> list[tuple[str, int]]:
+def joint_kinds(robot: Robot) -> list[tuple[str, int]]:
     """``("R" | "P", axis)`` per joint; only axis-aligned 1-DoF joints are vectorised."""
     kinds = []
     for jid in range(1, robot.model.njoints):
@@ -36,14 +36,17 @@ def _joint_kinds(robot: Robot) -> list[tuple[str, int]]:
 
 
 def _right_multiply(R: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """``R @ M`` for a stack ``R (..., 3, 3)`` and one ``M (3, 3)``, as three fused products
-    (numpy's stacked matmul and reshaped GEMM of 3x3 matrices were measured much slower)."""
-    return R[..., 0:1] * M[0] + R[..., 1:2] * M[1] + R[..., 2:3] * M[2]
+    """``R @ M`` for rotations ``R (3, 3, k)`` (configurations last) and one ``M (3, 3)``."""
+    return (
+        R[:, 0:1] * M[0][None, :, None]
+        + R[:, 1:2] * M[1][None, :, None]
+        + R[:, 2:3] * M[2][None, :, None]
+    )
 
 
 def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``R @ v`` for a stack ``R (..., 3, 3)`` and one vector ``v (3,)``."""
-    return R[..., 0] * v[0] + R[..., 1] * v[1] + R[..., 2] * v[2]
+    """``R @ v`` for rotations ``R (3, 3, k)`` and one vector ``v (3,)``: ``(3, k)``."""
+    return R[:, 0] * v[0] + R[:, 1] * v[1] + R[:, 2] * v[2]
 
 
 def pose_stack(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -63,12 +66,20 @@ def joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     The product of the model's constant joint placements and the joint motions, vectorised over
     configurations (see the module docstring for why it is written by hand).
     """
+    rots, origins = _joint_frames(robot, Q)
+    return np.moveaxis(rots, -1, 0), np.moveaxis(origins, -1, 0)
+
+
+def _joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`joint_frames` with the configurations last: ``(dof, 3, 3, k)`` and
+    ``(dof, 3, k)``. Every product then runs over contiguous rows of ``k`` numbers, two to
+    three times faster than over stacks of 3 x 3 matrices (measured)."""
     k = Q.shape[0]
-    rots = np.empty((k, robot.dof, 3, 3))
-    origins = np.empty((k, robot.dof, 3))
-    R = np.broadcast_to(np.eye(3), (k, 3, 3))
-    p = np.zeros((k, 3))
-    for j, (kind, axis) in enumerate(_joint_kinds(robot)):
+    rots = np.empty((robot.dof, 3, 3, k))
+    origins = np.empty((robot.dof, 3, k))
+    R = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, k))
+    p = np.zeros((3, k))
+    for j, (kind, axis) in enumerate(joint_kinds(robot)):
         placement = robot.model.jointPlacements[j + 1]
         p = p + _apply(R, placement.translation)
         R = _right_multiply(R, placement.rotation)
@@ -76,16 +87,16 @@ def joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if kind == "R":
             # Rotation about local axis e: the two other columns turn into each other.
             a, b = [(1, 2), (2, 0), (0, 1)][axis]
-            c, s = np.cos(q)[:, None], np.sin(q)[:, None]
+            c, s = np.cos(q), np.sin(q)
             turned = np.empty_like(R)
-            turned[:, :, axis] = R[:, :, axis]
-            turned[:, :, a] = c * R[:, :, a] + s * R[:, :, b]
-            turned[:, :, b] = c * R[:, :, b] - s * R[:, :, a]
+            turned[:, axis] = R[:, axis]
+            turned[:, a] = c * R[:, a] + s * R[:, b]
+            turned[:, b] = c * R[:, b] - s * R[:, a]
             R = turned
         else:
-            p = p + R[:, :, axis] * q[:, None]
-        rots[:, j] = R
-        origins[:, j] = p
+            p = p + R[:, axis] * q
+        rots[j] = R
+        origins[j] = p
     return rots, origins
 
 
@@ -99,19 +110,30 @@ def link_frames(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rotations ``(k, L, 3, 3)`` and centres ``(k, L, 3)`` of the link boxes ``links`` for
     configurations ``Q (k, dof)``."""
-    return _box_frames(*joint_frames(robot, Q), links, Q.shape[0])
+    return _stacked(*_box_frames(*_joint_frames(robot, Q), links))
 
 
 def _box_frames(
-    rots: np.ndarray, origins: np.ndarray, links: Sequence[LinkBox], k: int
-) -> tuple[np.ndarray, np.ndarray]:
-    R = np.empty((k, len(links), 3, 3))
-    p = np.empty((k, len(links), 3))
-    for i, box in enumerate(links):
-        Rj = rots[:, box.joint]
-        R[:, i] = _right_multiply(Rj, box.placement[:3, :3])
-        p[:, i] = origins[:, box.joint] + _apply(Rj, box.placement[:3, 3])
+    rots: np.ndarray, origins: np.ndarray, links: Sequence[LinkBox]
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per box, its rotation ``(3, 3, k)`` and centre ``(3, k)``, configurations last."""
+    R, p = [], []
+    for box in links:
+        Rj = rots[box.joint]
+        R.append(_right_multiply(Rj, box.placement[:3, :3]))
+        p.append(origins[box.joint] + _apply(Rj, box.placement[:3, 3]))
     return R, p
+
+
+def _stacked(R: list[np.ndarray], p: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes' frames as ``(k, L, 3, 3)`` and ``(k, L, 3)``, configurations first."""
+    k = R[0].shape[-1] if R else 0
+    rot = np.empty((k, len(R), 3, 3))
+    centre = np.empty((k, len(p), 3))
+    for i, (Ri, pi) in enumerate(zip(R, p, strict=True)):
+        rot[:, i] = np.moveaxis(Ri, -1, 0)
+        centre[:, i] = pi.T
+    return rot, centre
 
 
 def link_lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
@@ -120,7 +142,7 @@ def link_lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
     for prismatic joints, whose motion moves every carried point at the joint's own speed)."""
     poses = joint_poses(robot, np.zeros((1, robot.dof)))[0]
     origins = poses[:, :3, 3]
-    kinds = _joint_kinds(robot)
+    kinds = joint_kinds(robot)
     # Distances between consecutive joint origins are constant along a chain of revolute joints
     # (a prismatic joint changes them: its stroke is bounded by the position limits).
     step = np.linalg.norm(np.diff(origins, axis=0), axis=1)
@@ -158,16 +180,20 @@ def axis_distances(
     A revolute joint turning at ``dq_j/dt`` moves a point at ``|dq_j/dt|`` times its distance
     from the axis, so these are the lever arms of the configuration, 2-3 times tighter than the
     configuration-free ones on the PUMA 560's paths."""
-    rots, origins = joint_frames(robot, Q)
-    R, p = _box_frames(rots, origins, links, Q.shape[0])
-    out = np.broadcast_to(arms, (Q.shape[0],) + arms.shape).copy()
-    for j, (kind, axis) in enumerate(_joint_kinds(robot)):
-        carried = [i for i, box in enumerate(links) if box.joint >= j]
-        if kind != "R" or not carried:
+    rots, origins = _joint_frames(robot, Q)
+    R, p = _box_frames(rots, origins, links)
+    out = np.empty((Q.shape[0], len(links), robot.dof))
+    out[:] = arms
+    for j, (kind, axis) in enumerate(joint_kinds(robot)):
+        if kind != "R":
             continue
-        rel = p[:, carried] - origins[:, j, None]  # (k, C, 3)
-        along = np.einsum("kci,ki->kc", rel, rots[:, j, :, axis])
-        off = np.sqrt(np.maximum(np.einsum("kci,kci->kc", rel, rel) - along**2, 0.0))
-        radius = np.array([links[i].bounding_radius for i in carried])
-        out[:, carried, j] = np.minimum(off + radius, arms[carried, j])
-    return (R, p), out
+        direction, origin = rots[j][:, axis], origins[j]  # (3, k) each
+        for i, box in enumerate(links):
+            if box.joint < j:
+                continue
+            rel = p[i] - origin
+            along = rel[0] * direction[0] + rel[1] * direction[1] + rel[2] * direction[2]
+            square = rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2] - along * along
+            off = np.sqrt(np.maximum(square, 0.0)) + box.bounding_radius
+            out[:, i, j] = np.minimum(off, arms[i, j])
+    return _stacked(R, p), out
