@@ -310,20 +310,22 @@ def _rate_hull(
 ) -> np.ndarray:
     """``(p, dof)`` bound on ``|dq_j/du|`` between ``x0`` and ``x1`` of a span, ``u`` in
     ``[0, 1]`` on that sub-interval: the Bernstein hull of the derivative's restriction."""
-    c = np.moveaxis(coeffs[cand, span], 1, -1)  # (p, dof, 6)
-    v = derivative_coeffs(c, 1)  # (p, dof, 5): dq/dx
-    # Taylor shift to x0 (repeated synthetic division), then scale to the sub-interval.
-    a = v.copy()
+    c = np.moveaxis(coeffs[cand, span], 1, 0)  # (6, p, dof): the power of x first
+    # dq/dx, then a Taylor shift to x0 (repeated synthetic division) and a scaling to the
+    # sub-interval, each on contiguous (p, dof) rows (three times faster than along a last axis
+    # of five coefficients, measured).
+    a = c[1:] * np.arange(1.0, 6.0)[:, None, None]  # (5, p, dof)
     shift = x0[:, None]
     for i in range(4):
         for k in range(3, i - 1, -1):
-            a[..., k] = a[..., k] + shift * a[..., k + 1]
+            a[k] += shift * a[k + 1]
     width = (x1 - x0)[:, None]
     power = width.copy()
     for r in range(5):
-        a[..., r] = a[..., r] * power
+        a[r] *= power
         power = power * width
-    return np.abs(a @ _BERNSTEIN_4).max(axis=-1)
+    hull = _BERNSTEIN_4.T @ a.reshape(5, -1)  # (5, p * dof) Bernstein coefficients
+    return np.abs(hull).max(axis=0).reshape(a.shape[1:])
 
 
 def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:
