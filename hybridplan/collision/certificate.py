@@ -174,11 +174,15 @@ def clearance(
     if pick.size:
         sub = (frames[0][pick], frames[1][pick])
         subbounds = (lower[pick], upper[pick])
-        # Exact only below the level that could decide the certificate of a neighbour.
-        reach = np.zeros(m)
-        np.maximum.at(reach, ic, motion.max(axis=1, initial=0.0))
+        # Exact only below the level that could decide the certificate of the two intervals
+        # either side (their motion above the trajectory's cap).
+        reach = np.zeros(x.size)
+        arm = motion.max(axis=1, initial=0.0)
+        np.maximum.at(reach, same, arm)
+        np.maximum.at(reach, same + 1, arm)
+        level = (cap[cand] + reach)[pick]
         dist[pick] = _sample(
-            geometry, groups, cand[pick], span[pick], x[pick], cap + reach, state, sub, subbounds
+            geometry, groups, cand[pick], span[pick], x[pick], level, state, sub, subbounds
         )
     d0, d1 = dist[same], dist[same + 1]
     certified = np.full(m, np.inf)
@@ -200,7 +204,7 @@ def clearance(
         if ic.size:
             xm = 0.5 * (x0 + x1)
             mid, am = geometry.motion_frames(positions(coeffs, ic, js, xm))
-            dm = _sample(geometry, groups, ic, js, xm, best, state, mid)
+            dm = _sample(geometry, groups, ic, js, xm, best[ic], state, mid)
             ic, js = np.concatenate([ic, ic]), np.concatenate([js, js])
             x0, x1 = np.concatenate([x0, xm]), np.concatenate([xm, x1])
             d0, d1 = np.concatenate([d0, dm]), np.concatenate([dm, d1])
@@ -350,9 +354,9 @@ def _sample(
     bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Each group's distance ``(k, G)`` at the points ``(cand, span, x)`` with link ``frames``,
-    exact below ``cap[cand]``; records the best sample of each trajectory in ``state``.
+    exact below ``cap (k,)``; records the best sample of each trajectory in ``state``.
     ``bounds`` may be passed when already computed for these frames."""
-    value, calls = geometry.pair_distances(frames, cap[cand], bounds, owner=cand)
+    value, calls = geometry.pair_distances(frames, cap, bounds, owner=cand)
     per_group = groups.least(value)
     d = per_group.min(axis=1, initial=np.inf)
     np.add.at(state.samples, cand, 1)
