@@ -1,14 +1,15 @@
-"""A path around an obstacle on the way: shape freedom where retiming finds nothing.
+"""A path around an obstacle on the way: shape freedom where retiming finds nothing fast.
 
 The paper benchmark's via-points with one obstacle on the path
 (:func:`hybridplan.paper.blocked_scene`; ``sphere`` by default: 4 cm where the wrist passes at
-80 % of the fastest obstacle-free trajectory). No timing of the paper's family clears it; with
+80 % of the fastest obstacle-free trajectory). Timing the paper's family clears it only by slow
+detours (``near-via`` and ``mid-segment``: not at all); with
 ``PlannerConfig(shape=ShapeConfig())`` the jerk-step family bends the path around it. The
 script prints both families' outcomes and the clearance certified over the whole motion, checks
 the selected member against exact distances at dense samples, and writes
 
 - ``around_<scene>_3d.png``: the arm, the end-effector paths of the selected member and of the
-  paper family's least colliding one, the obstacle;
+  paper family's fastest least violating one, the obstacle;
 - ``around_<scene>_clearance.png``: the distance to the obstacle over time for both;
 - ``around_<scene>_front.png``: the front of both families.
 
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"blocked path ({args.scene}): {obstacles[0]}")
     print(
         f"paper family alone: {paper_feasible} collision-free members of {len(result.front)}; "
-        f"its least colliding member is certified at {1e3 * result.front.clearance[least]:.2f} mm"
+        f"its fastest least violating member is certified at {1e3 * result.front.clearance[least]:.2f} mm"
     )
     if not result.success:
         print(f"FAILED: {result.message}")

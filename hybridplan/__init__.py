@@ -26,7 +26,16 @@ from .errors import HybridplanError, InvalidInput, NotSupportedYet, OutputFailed
 from .execution.many import TaskResult, plan_many
 from .inputs import PlanInputs
 from .io import Scenario, ScenarioError, load_scenario, parse_scenario
-from .optimize import Evaluation, Front, History, Metrics, PlanStatus, TrajectoryProblem
+from .optimize import (
+    Advice,
+    Diagnosis,
+    Evaluation,
+    Front,
+    History,
+    Metrics,
+    PlanStatus,
+    TrajectoryProblem,
+)
 from .optimize.refine import (
     ReferenceFront,
     Refinement,
@@ -45,12 +54,14 @@ from .trajectory import JerkStepTrajectory, TrajectorySamples, ViaPointSpline
 __version__ = "0.1.0"
 
 __all__ = [
+    "Advice",
     "BoundaryConditions",
     "Box",
     "Capsule",
     "CollisionChecker",
     "ConvexHull",
     "Cylinder",
+    "Diagnosis",
     "LinkBox",
     "Sphere",
     "Union",

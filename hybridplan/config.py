@@ -176,6 +176,10 @@ _SIGMOID_C1 = 2.0 * math.log(3.0)
 _SIGMOID_C2 = -math.log(2.0 / 3.0)
 
 
+# A swarm gives up no earlier than this many iterations (a tiny budget runs to its end).
+MIN_GIVE_UP = 5
+
+
 @dataclass(frozen=True)
 class SwarmConfig:
     """CMOPSO settings; the defaults are the paper's (section 5.1).
@@ -186,6 +190,13 @@ class SwarmConfig:
     ``time_scaling`` (not in the paper) also offers the repository each particle rescaled in time
     onto the boundary of its kinematic limits, which costs no evaluation and brings the front's
     fast end much closer to the true minimum time; ``False`` gives the paper's plain CMOPSO.
+
+    ``give_up`` (not in the paper): once this share of the iterations, and at least
+    :data:`MIN_GIVE_UP` of them, has run with no feasible member in the repository, the swarm
+    stops and the plan says what would help (:class:`hybridplan.Diagnosis`); ``1.0`` always
+    runs every iteration. On the paper's scenes the repository holds a feasible member after at
+    most 3 of 50 iterations, so the default 0.2 (10 iterations) gives a solvable scene ample
+    time and a blocked one a fast answer.
 
     ``size`` is at most :data:`MAX_SWARM_SIZE` (5,000) and ``repository`` at most
     :data:`MAX_REPOSITORY` (2,000): the dominance matrix of every iteration grows with the square
@@ -205,9 +216,11 @@ class SwarmConfig:
     inertia_c1: float = _SIGMOID_C1
     inertia_c2: float = _SIGMOID_C2
     time_scaling: bool = True
+    give_up: float = 0.2
 
     def __post_init__(self) -> None:
         check_bool("swarm.time_scaling", self.time_scaling)
+        check_number("swarm.give_up", self.give_up, 0.0, 1.0, above=True)
         for name, high in (
             ("size", MAX_SWARM_SIZE),
             ("repository", MAX_REPOSITORY),
@@ -226,6 +239,11 @@ class SwarmConfig:
             check_number(f"swarm.{name}", getattr(self, name), 0.0)
         for name in ("inertia_c1", "inertia_c2"):
             check_number(f"swarm.{name}", getattr(self, name))
+
+    @property
+    def give_up_iteration(self) -> int:
+        """The iteration after which a swarm with no feasible member stops."""
+        return max(MIN_GIVE_UP, math.ceil(self.give_up * self.iterations))
 
     def inertia(self, iteration: int) -> float:
         """Eq. (15) with ``iteration`` counted from 0."""

@@ -14,6 +14,7 @@ from .errors import InvalidInput
 from .execution.workers import Workers, check_executor, workers
 from .inputs import PlanInputs
 from .optimize import cmopso
+from .optimize.diagnosis import diagnose
 from .optimize.front import AssembledFront, PlanStatus, assemble
 from .optimize.problem import TrajectoryProblem
 from .optimize.refine import Refinement, Refiner, refine_front
@@ -125,6 +126,20 @@ def plan(
             status=PlanStatus.OK if np.any(shaped.violation == 0) else assembled.status,
             message=f"paper family: {assembled.message}; {_shape_summary(shaped)}",
         )
+    diagnosis = None
+    if assembled.status is not PlanStatus.OK:
+        diagnosis = diagnose(
+            problem,
+            assembled.front,
+            assembled.selected,
+            assembled.status,
+            archive.gave_up,
+            (archive.history.archive_size.size - 1, config.swarm.iterations),
+            config.shape is not None,
+            config.collision_resolution,
+        )
+        message = f"{assembled.message}; {diagnosis.text()}"
+        assembled = dataclasses.replace(assembled, message=message)
     done = time.perf_counter()
     timings = {
         "setup": setup - start,
@@ -157,6 +172,7 @@ def plan(
         swarm_front=None if swarm is None else swarm.front,
         swarm_metrics=None if swarm is None else swarm.metrics,
         shape=shaped,
+        diagnosis=diagnosis,
     )
 
 
@@ -214,12 +230,20 @@ def _swarm(
     pool: Workers | None,
     callback: Callable[[cmopso.IterationInfo], None] | None,
 ) -> cmopso.Archive:
-    """The swarm stage: CMOPSO over the problem's interval box, seeded by ``config.seed``."""
+    """The swarm stage: CMOPSO over the problem's interval box, seeded by ``config.seed``.
+
+    With shape freedom on, the swarm never gives up early: where the paper family finds
+    nothing, its least violating members are where the jerk-step family's repairs start, and
+    they come closer to clearing with every iteration (on the mid-segment blocked scene a
+    repair from the tenth iteration's fails, from the fiftieth's it succeeds)."""
+    swarm = config.swarm
+    if config.shape is not None:
+        swarm = dataclasses.replace(swarm, give_up=1.0)
     return cmopso.run(
         problem.evaluate if pool is None else pool.evaluate,
         problem.lower,
         problem.upper,
-        config.swarm,
+        swarm,
         np.random.default_rng(config.seed),
         problem.reference_point,
         callback,

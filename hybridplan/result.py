@@ -11,6 +11,7 @@ from .config import PlannerConfig
 from .errors import InvalidInput
 from .inputs import PlanInputs
 from .optimize.cmopso import History
+from .optimize.diagnosis import Diagnosis
 from .optimize.front import Front, Metrics, PlanStatus
 from .optimize.problem import Evaluation, TrajectoryProblem
 from .optimize.refine import Refinement
@@ -48,6 +49,9 @@ class PlanResult:
     member's ``family`` says which) and ``trajectory`` is its selected member, which may be a
     :class:`hybridplan.trajectory.steps.JerkStepTrajectory`; ``front``, ``selected``,
     ``metrics`` and :meth:`member` stay those of the paper family.
+
+    When no feasible member was found, ``diagnosis`` says what stood in the way and what could
+    help (:class:`hybridplan.Diagnosis`; also in ``message``); it is ``None`` otherwise.
     """
 
     status: PlanStatus
@@ -67,6 +71,7 @@ class PlanResult:
     swarm_front: Front | None = field(repr=False, default=None)
     swarm_metrics: Metrics | None = None
     shape: ShapeFront | None = None
+    diagnosis: Diagnosis | None = None
 
     @property
     def success(self) -> bool:

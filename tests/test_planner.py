@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -86,6 +88,40 @@ def test_impossible_limits_report_failure_with_the_least_violating_member():
     assert not r.success and r.status is hp.PlanStatus.INFEASIBLE  # limits, not obstacles
     assert "no feasible" in r.message
     assert r.front.violation[r.selected] == r.front.violation.min() > 0
+
+
+def test_impossible_limits_fail_fast_and_advise_longer_intervals():
+    tight = hp.Limits(LIMITS.velocity * 0.01, LIMITS.acceleration, LIMITS.jerk, np.pi)
+    r = hp.plan(VIA, limits=tight, config=SMALL)
+    d = r.diagnosis
+    assert d is not None and d.gave_up and d.iterations == SMALL.swarm.give_up_iteration
+    assert r.evaluations == SMALL.swarm.size * (d.iterations + 1)
+    assert d.link is None and hp.Advice.WIDER_INTERVAL_BOUNDS in d.advice
+    assert "stopped after 5 of 15 iterations" in r.message  # 20 %, but at least 5
+
+
+def test_a_blocked_path_fails_fast_and_names_what_is_in_the_way():
+    via, obstacles = paper.blocked_scene("mid-segment")
+    r = hp.plan(via, obstacles, limits=LIMITS, config=SMALL)
+    assert r.status is hp.PlanStatus.COLLIDING
+    d = r.diagnosis
+    assert d.gave_up and r.history.archive_size.size == d.iterations + 1 == 6
+    # Where the least violating member comes closest, found again independently: dense
+    # samples of its motion, every link against the one obstacle.
+    member = r.member(r.selected)
+    t = np.linspace(0.0, member.duration, 4001)
+    found = r.problem.collision.distances(member(t))
+    k = int(np.argmin(found.distance))
+    assert abs(t[k] - d.time) < 0.05 * member.duration
+    assert d.link == r.problem.collision.links[int(found.link[k])].name and d.obstacle == 0
+    assert d.nearest_via == int(np.argmin(np.abs(member.via_times - d.time)))
+    assert d.clearance == r.clearance < 0
+    assert d.advice[0] is hp.Advice.SHAPE_FREEDOM and hp.Advice.MOVE_VIA_POINT in d.advice
+    assert f"link {d.link!r} to obstacle 0" in r.message
+    # Asked to run the whole budget, it does; a solvable plan has no diagnosis.
+    whole = dataclasses.replace(SMALL, swarm=dataclasses.replace(SMALL.swarm, give_up=1.0))
+    assert not hp.plan(via, obstacles, limits=LIMITS, config=whole).diagnosis.gave_up
+    assert hp.plan(VIA, limits=LIMITS, config=SMALL).diagnosis is None
 
 
 def test_the_result_keeps_its_inputs_and_rebuilds_any_member(result):

@@ -5,6 +5,12 @@ bounding-sphere centre, minus the obstacle's outer and inner radii, brackets the
 (exact for spheres); per self-collision pair, the distance between the two box centres minus
 their outer and inner radii. The narrow phase (:mod:`.narrowphase`) runs GJK only for the pairs
 whose bracket can still decide something.
+
+With many obstacles the brackets are computed only for each box's nearest obstacles, found in a
+k-d tree of their centres (scipy's ``cKDTree``): every other obstacle's centre is farther from
+the box centre than the last of them, which bounds its distance from below, and a box with
+more obstacles near than that is bracketed against all of them. The cost of a sample then grows
+with the obstacles near the arm, not with all of them.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..robot import LinkBox
 from .shapes import Box, Capsule, ConvexObstacle, Cylinder, Sphere
@@ -28,6 +35,32 @@ def _inner_radius(part: object) -> float:
     if isinstance(part, Capsule):
         return float(part.radius)
     return 0.0  # a convex hull: its centroid is inside, with no radius to spare
+
+
+# More obstacle parts than this are searched in a k-d tree, for this many nearest per piece of
+# a box; a box is covered by pieces of at most PIECE metres half-extent along each axis.
+TREE_FROM = 32
+NEAREST = 8
+PIECE = 0.2
+
+
+def _signed(
+    rot: np.ndarray, centre: np.ndarray, half: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """Signed distance from boxes (rotations ``(..., 3, 3)``, centres ``(..., 3)``, half
+    extents broadcasting to ``(..., 3)``) to points ``(..., N, 3)``: ``(..., N)``."""
+    rel = points - centre[..., None, :]
+    # The point in the box frame, R^T rel, written out (einsum was slower here).
+    rt = rot[..., None, :, :]
+    local = np.abs(
+        rt[..., 0, :] * rel[..., 0:1]
+        + rt[..., 1, :] * rel[..., 1:2]
+        + rt[..., 2, :] * rel[..., 2:3]
+    )
+    excess = local - half[..., None, :]
+    outside = np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
+    inside = np.minimum(excess.max(axis=-1), 0.0)  # minus the depth when inside
+    return outside + inside
 
 
 class PairBounds:
@@ -49,6 +82,9 @@ class PairBounds:
         self.self_pairs = list(self_pairs)
         self.link_inner = np.min(self.link_half, axis=1)
         self.link_outer = np.linalg.norm(self.link_half, axis=1)
+        self.tree = cKDTree(self.center) if len(parts) > TREE_FROM else None
+        self.largest = float(self.outer.max(initial=0.0))
+        self.pieces = [_pieces(half) for half in self.link_half]
 
     def __call__(self, frames: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds ``(k, P)`` on every pair's signed distance: the ``L * O``
@@ -60,20 +96,12 @@ class PairBounds:
         both are the exact distance and GJK is not needed at all.
         """
         rot, centre = frames  # (k, L, 3, 3), (k, L, 3)
-        rel = self.center[None, None, :, :] - centre[:, :, None, :]  # (k, L, O, 3)
-        # The obstacle centre in the box frame, R^T rel, written out (einsum was slower here).
-        rt = rot[:, :, None]
-        local = np.abs(
-            rt[..., 0, :] * rel[..., 0:1]
-            + rt[..., 1, :] * rel[..., 1:2]
-            + rt[..., 2, :] * rel[..., 2:3]
-        )
-        excess = local - self.link_half[None, :, None, :]
-        outside = np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
-        inside = np.minimum(excess.max(axis=-1), 0.0)  # minus the depth when inside
-        signed = outside + inside
-        lower = (signed - self.outer[None, None, :]).reshape(rot.shape[0], -1)
-        upper = (signed - self.inner[None, None, :]).reshape(rot.shape[0], -1)
+        if self.tree is None:
+            signed = _signed(rot, centre, self.link_half[None], self.center[None, None])
+            lower = (signed - self.outer[None, None, :]).reshape(rot.shape[0], -1)
+            upper = (signed - self.inner[None, None, :]).reshape(rot.shape[0], -1)
+        else:
+            lower, upper = self._nearest(rot, centre)
         if self.self_pairs:
             a, b = np.array(self.self_pairs).T
             gap = np.linalg.norm(centre[:, a] - centre[:, b], axis=-1)
@@ -84,3 +112,45 @@ class PairBounds:
                 [upper, 0.5 * (gap - self.link_inner[a] - self.link_inner[b])], 1
             )
         return lower, upper
+
+    def _nearest(self, rot: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The link-obstacle bounds ``(k, L * O)`` from each box's nearest obstacles: those of
+        the pieces that cover it (a long box's centre says little about where its points are)."""
+        assert self.tree is not None
+        k, n_links = centre.shape[:2]
+        n_parts = self.center.shape[0]
+        near = min(NEAREST, n_parts)
+        lower = np.empty((k, n_links, n_parts))
+        upper = np.full((k, n_links, n_parts), np.inf)
+        for i, (offsets, radius) in enumerate(self.pieces):
+            # Piece centres in the world: (k, n, 3).
+            where = centre[:, i, None, :] + np.einsum("kab,nb->kna", rot[:, i], offsets)
+            gap, idx = self.tree.query(where.reshape(-1, 3), k=near)
+            gap, idx = gap.reshape(k, -1), idx.reshape(k, -1)  # (k, n * near)
+            signed = _signed(rot[:, i], centre[:, i], self.link_half[i], self.center[idx])
+            lo, hi = signed - self.outer[idx], signed - self.inner[idx]
+            # Any other obstacle's centre is farther from each piece than its last neighbour.
+            last = gap.reshape(k, -1, near)[..., -1]  # (k, n)
+            rest = (last - radius).min(axis=1) - self.largest  # (k,)
+            lower[:, i] = rest[:, None]
+            np.put_along_axis(lower[:, i], idx, lo, axis=1)
+            np.put_along_axis(upper[:, i], idx, hi, axis=1)
+            # Where another obstacle might be the box's closest, all of them are bracketed.
+            crowd = np.flatnonzero(rest <= hi.min(axis=1))
+            if crowd.size:
+                every = _signed(
+                    rot[crowd, i], centre[crowd, i], self.link_half[i], self.center[None]
+                )
+                lower[crowd, i] = every - self.outer
+                upper[crowd, i] = every - self.inner
+        return lower.reshape(k, -1), upper.reshape(k, -1)
+
+
+def _pieces(half: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centres ``(n, 3)`` (box frame) and the common radius of boxes of at most :data:`PIECE`
+    half-extent along each axis that tile a box of half extents ``half``."""
+    count = np.maximum(np.ceil(half / PIECE), 1).astype(int)
+    step = half / count  # each piece's half extents
+    axes = [(-h + s * (2 * np.arange(n) + 1)) for h, s, n in zip(half, step, count, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return grid, float(np.linalg.norm(step))

@@ -173,13 +173,16 @@ class History:
 
 @dataclass(frozen=True)
 class Archive:
-    """The final repository: ``X (r, n)``, ``F (r, 2)``, ``CV (r,)``, plus the history."""
+    """The final repository: ``X (r, n)``, ``F (r, 2)``, ``CV (r,)``, plus the history;
+    ``gave_up`` when the swarm stopped early with no feasible member
+    (:attr:`hybridplan.SwarmConfig.give_up`)."""
 
     X: np.ndarray
     F: np.ndarray
     CV: np.ndarray
     history: History
     evaluations: int
+    gave_up: bool = False
 
 
 @dataclass(frozen=True)
@@ -208,7 +211,9 @@ def run(
     ``reference_point`` ``(2,)`` is used for the hypervolume history only. ``offer``, when given,
     derives extra candidates from each evaluated swarm (for the trajectory problem: the
     time-scaled copies of :meth:`hybridplan.optimize.problem.TrajectoryProblem.time_scaled_copies`);
-    they compete for the repository but do not fly and do not count as evaluations.
+    they compete for the repository but do not fly and do not count as evaluations. After
+    ``config.give_up_iteration`` iterations with no feasible repository member the run stops
+    (``Archive.gave_up``).
     """
 
     def candidates(x, ev, *rest):
@@ -240,6 +245,7 @@ def run(
             callback(info)
 
     record(0, ev.violation)
+    gave_up = False
     for it in range(config.iterations):
         cells = grid_cells(rep_f, config.grid_divisions, config.grid_inflation)
         leaders = rep_x[select_leaders(cells, config.size, config.leader_pressure, rng)]
@@ -261,6 +267,10 @@ def run(
         keep = archive_update(all_x, all_f, all_cv, config, rng)
         rep_x, rep_f, rep_cv = all_x[keep], all_f[keep], all_cv[keep]
         record(it + 1, ev.violation)
+        done = it + 1
+        if config.give_up_iteration <= done < config.iterations and not np.any(rep_cv == 0):
+            gave_up = True
+            break
 
     history = History(
         archive_size=np.array(sizes),
@@ -268,4 +278,4 @@ def run(
         hypervolume=np.array(volumes),
         evaluations=np.array(evals),
     )
-    return Archive(rep_x, rep_f, rep_cv, history, count)
+    return Archive(rep_x, rep_f, rep_cv, history, count, gave_up)

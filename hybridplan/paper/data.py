@@ -73,19 +73,21 @@ def obstacle_scene(name: str) -> tuple[np.ndarray, tuple]:
 
 
 def blocked_scene(name: str) -> tuple[np.ndarray, tuple]:
-    """Via-points (rad) and obstacles of three scenes where timing alone finds nothing: an
-    obstacle on the path of every member of the paper family, so that only shape freedom
-    (``PlannerConfig(shape=...)``) plans them.
+    """Via-points (rad) and obstacles of three scenes where timing alone finds nothing fast: an
+    obstacle on the path of the paper family's fast members, so that shape freedom
+    (``PlannerConfig(shape=...)``) is needed to plan them well.
 
     - ``"sphere"``: radius 4 cm where the wrist passes at 80 % of the fastest obstacle-free
-      trajectory, 4.4 mm from the wrist box at via-point 2;
+      trajectory, 4.4 mm from the wrist box at via-point 2. Timing alone clears it only by
+      slow detours (about 13.3 s, clearing by 2 mm, where shape freedom takes 8.4 s): the
+      certificate's per-box motion bound proves those, the chain-wide one could not;
     - ``"near-via"``: radius 2.6 cm by the forearm's path 0.47 s before via-point 2, 5.7 mm
       from the forearm at that via configuration;
     - ``"mid-segment"``: radius 5 cm where the wrist passes in the middle of the segment from
       via-point 1 to via-point 2, at least 3.6 cm from every via configuration.
 
     ``benchmarks/bench_shape.py`` plans all three; the tests check that the paper family alone
-    finds no collision-free member.
+    finds no collision-free member of the other two.
     """
     scenes = {
         "sphere": Sphere(radius=0.04, center=np.array([-0.084, -0.256, 0.553])),

@@ -747,3 +747,57 @@ def test_via_in_self_collision_is_rejected():
     assert checker.self_distances(via[2:3])[0] <= 0  # folded onto itself: a real self-collision
     with pytest.raises(InvalidInput, match=r"via\[\d\].*self-collision"):
         hp.TrajectoryProblem(via, LIMITS, collision=checker)
+
+
+# --- many obstacles: the k-d tree broad phase -------------------------------------------------
+
+
+def many_obstacles(rng: np.random.Generator, count: int) -> list:
+    """Spheres, boxes and cylinders of 1-5 cm scattered through the PUMA 560's workspace."""
+    out = []
+    for i in range(count):
+        centre = rng.uniform([-0.9, -0.9, -0.6], [0.9, 0.9, 0.9])
+        size = rng.uniform(0.01, 0.05)
+        if i % 3 == 0:
+            out.append(g.Sphere(size, centre))
+        elif i % 3 == 1:
+            out.append(g.Box(rng.uniform(0.01, 0.1, 3), centre, rot(rng)))
+        else:
+            out.append(g.Cylinder(size, 2 * size, centre, rot(rng)))
+    return out
+
+
+def test_tree_broad_phase_brackets_every_pair_and_keeps_the_distances(monkeypatch):
+    from hybridplan.collision import broadphase
+
+    rng = np.random.default_rng(11)
+    obstacles = many_obstacles(rng, 300)
+    tree = col.CollisionChecker(ROBOT, obstacles, LINKS)
+    assert tree._bounds.tree is not None
+    monkeypatch.setattr(broadphase, "TREE_FROM", 10_000)
+    dense = col.CollisionChecker(ROBOT, obstacles, LINKS)
+    assert dense._bounds.tree is None
+    Q = random_configurations(ROBOT, rng, 200)
+    frames = tree.link_frames(Q)
+    lower, upper = tree.bound_pairs(frames)
+    exact, _ = dense.pair_distances(frames, np.full(len(Q), np.inf), closest_only=False)
+    # Every pair's bracket holds the exact distance (GJK on every pair of the dense checker, to
+    # its default tolerance of 1e-6 m).
+    assert np.all(lower <= exact + 2e-6) and np.all(upper >= exact - 2e-6)
+    # The bracket is exact-width only for the nearest obstacles: most pairs are left loose.
+    assert np.mean(np.isinf(upper)) > 0.75
+    # The minimum distance per configuration, and where, are those of the dense checker.
+    a, b = tree.distances(Q), dense.distances(Q)
+    np.testing.assert_allclose(a.distance, b.distance, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(a.link, b.link)
+    np.testing.assert_array_equal(a.obstacle, b.obstacle)
+    # So is the certified clearance of whole trajectories (both lower bounds of the truth).
+    built = build_batch(H_BENCH, VIA, ZERO_BOUNDARY, "free")
+    for stop in (np.inf, 0.0):
+        got = tree.clearance(built.coeffs, built.intervals, stop_above=stop).certified
+        ref = dense.clearance(built.coeffs, built.intervals, stop_above=stop).certified
+        assert np.all((got > 0) == (ref > 0))
+        if np.isinf(stop):
+            dense_min = np.array([dense_minimum(dense, h, 2001) for h in H_BENCH])
+            assert np.all(got <= dense_min + 1e-9)
+            assert np.all(got >= dense_min - dense.resolution)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -186,7 +187,28 @@ def test_trim_empties_crowded_cells_first():
     assert {10, 11, 12} <= set(kept.tolist())
 
 
-@pytest.mark.parametrize("bad", [{"size": 0}, {"iterations": -1}, {"mutation_rate": 0.0}])
+def test_swarm_with_nothing_feasible_gives_up_at_its_share_of_the_iterations():
+    def never(X):
+        ev = constr(X)
+        return dataclasses.replace(ev, violation=ev.violation + 1.0)
+
+    rng = np.random.default_rng(0)
+    config = SwarmConfig(size=20, iterations=40, give_up=0.25)
+    archive = cmopso.run(never, LOWER, UPPER, config, rng, REF)
+    assert archive.gave_up and config.give_up_iteration == 10
+    assert archive.history.archive_size.size == 11  # the initial swarm and 10 iterations
+    assert archive.evaluations == 20 * 11
+    # give_up = 1 runs the whole budget; a feasible problem never gives up.
+    whole = cmopso.run(never, LOWER, UPPER, dataclasses.replace(config, give_up=1.0), rng, REF)
+    assert not whole.gave_up and whole.evaluations == 20 * 41
+    solvable = cmopso.run(constr, LOWER, UPPER, config, rng, REF)
+    assert not solvable.gave_up and solvable.evaluations == 20 * 41
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [{"size": 0}, {"iterations": -1}, {"mutation_rate": 0.0}, {"give_up": 0.0}, {"give_up": 1.5}],
+)
 def test_swarm_config_rejects_bad_values(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         SwarmConfig(**bad)
