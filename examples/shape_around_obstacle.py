@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"blocked path ({args.scene}): {obstacles[0]}")
     print(
         f"paper family alone: {paper_feasible} collision-free members of {len(result.front)}; "
-        f"its fastest least violating member is certified at {1e3 * result.front.clearance[least]:.2f} mm"
+        "its fastest least violating member is certified at "
+        f"{1e3 * result.front.clearance[least]:.2f} mm"
     )
     if not result.success:
         print(f"FAILED: {result.message}")
