@@ -32,6 +32,7 @@ from ..collision.shapes import Obstacle, Union
 from ..config import BoundaryConditions
 from ..errors import InvalidInput
 from ..inputs import PlanInputs
+from ..optimize.diagnosis import Diagnosis
 from ..optimize.shape.front import ShapeFront
 from ..result import PlanResult
 from ..trajectory.spline import ViaPointSpline, sample_count
@@ -417,7 +418,10 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
     :class:`Metrics`), ``history``, ``timings`` (s), ``refinements`` (every field of each
     :class:`hybridplan.optimize.refine.Refinement`), ``swarm_front`` (its objectives, or
     ``None`` without refinement), ``swarm_metrics``, ``shape`` (with shape freedom, the front of
-    both families with every member in full, ``None`` otherwise), ``inputs`` (:func:`inputs_dict`),
+    both families with every member in full, ``None`` otherwise), ``diagnosis`` (when nothing
+    feasible was found: every field of :class:`hybridplan.Diagnosis`, ``advice`` as the
+    :class:`hybridplan.Advice` names and ``advice_text`` as their words; ``None`` otherwise),
+    ``inputs`` (:func:`inputs_dict`),
     ``config`` (the :class:`PlannerConfig`) and ``versions``. ``joint_names`` defaults to the
     robot's.
     """
@@ -444,10 +448,18 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
         ),
         "swarm_metrics": _jsonable(result.swarm_metrics),
         "shape": None if result.shape is None else _shape_dict(result.shape),
+        "diagnosis": None if result.diagnosis is None else _diagnosis_dict(result.diagnosis),
         "inputs": inputs_dict(result.inputs),
         "config": _jsonable(result.config, lenient=True),
         "versions": versions(),
     }
+
+
+def _diagnosis_dict(diagnosis: Diagnosis) -> dict:
+    out = _jsonable(diagnosis)
+    out["advice"] = [a.name for a in diagnosis.advice]
+    out["advice_text"] = [a.value for a in diagnosis.advice]
+    return out
 
 
 def write_result_json(

@@ -218,6 +218,21 @@ def test_result_dict_carries_the_inputs_and_the_status():
     np.testing.assert_array_equal(again.front.intervals, result.front.intervals)
 
 
+def test_result_dict_carries_the_diagnosis_of_a_failing_plan(result):
+    via, obstacles = hybridplan.paper.blocked_scene("near-via")
+    config = dataclasses.replace(TINY, swarm=hp.SwarmConfig(size=20, iterations=25, repository=20))
+    failed = hp.plan(via, obstacles, limits=hybridplan.paper.limits(), config=config)
+    data = json.loads(json.dumps(result_dict(failed), allow_nan=False))
+    d = failed.diagnosis
+    assert data["status"] == "colliding" and data["diagnosis"]["gave_up"] is True
+    assert data["diagnosis"]["iterations"] == d.iterations == 5  # 20 % of 25
+    assert data["diagnosis"]["advice"] == [a.name for a in d.advice]
+    assert "SHAPE_FREEDOM" in data["diagnosis"]["advice"]
+    assert data["diagnosis"]["advice_text"][0] in failed.message
+    assert data["diagnosis"]["link"] == d.link and data["diagnosis"]["nearest_via"] == d.nearest_via
+    assert result_dict(result)["diagnosis"] is None  # a plan that succeeded
+
+
 def test_result_dict_carries_the_refinements(refined):
     assert refined.refinements  # the plan refined its selected member
     data = result_dict(refined)
