@@ -35,6 +35,8 @@ _FIRST_GRID = 64.0
 # thousands of samples per span, while bisection refines only where the bound is inconclusive
 # and one sample in collision settles the whole trajectory.
 _FIRST_GRID_MAX = 64
+# pair_profiles bounds the motion of each span on this many equal pieces.
+_PROFILE_PIECES = 16
 _BERNSTEIN_4 = bernstein_matrix(4)  # the velocity (in x) of a quintic span is a quartic
 
 
@@ -261,11 +263,30 @@ def pair_profiles(
         raise InvalidInput(f"spacing must be a positive distance in metres, got {spacing}")
     coeffs = coeffs[None]
     n_spans = coeffs.shape[1]
-    count = np.maximum(
-        np.ceil(travel_bound(coeffs, geometry.lever_arms)[0] / spacing).astype(int), 1
-    )
-    span = np.repeat(np.arange(n_spans), count)
-    x = np.concatenate([np.arange(c) / c for c in count])
+    # Each span cut into equal pieces whose motion is bounded per box (link_motion), each piece
+    # sampled evenly at the spacing: several times fewer samples than one chain-wide travel
+    # bound per span would take for the same guarantee.
+    cut = np.linspace(0.0, 1.0, _PROFILE_PIECES + 1)
+    span0 = np.repeat(np.arange(n_spans), _PROFILE_PIECES + 1)
+    x0 = np.tile(cut, n_spans)
+    zero = np.zeros(span0.size, int)
+    _, axis = geometry.motion_frames(positions(coeffs, zero, span0, x0))
+    same = np.flatnonzero(np.diff(span0) == 0)
+    motion = link_motion(
+        geometry.link_lever_arms,
+        coeffs,
+        zero[same],
+        span0[same],
+        x0[same],
+        x0[same + 1],
+        axis[same],
+        axis[same + 1],
+    ).max(axis=1, initial=0.0)
+    count = np.maximum(np.ceil(motion / spacing).astype(int), 1)  # per piece
+    span = np.repeat(span0[same], count)
+    start, width = np.repeat(x0[same], count), np.repeat(x0[same + 1] - x0[same], count)
+    step = np.arange(span.size) - np.repeat(np.cumsum(count) - count, count)
+    x = start + width * step / np.repeat(count, count)
     span, x = np.append(span, n_spans - 1), np.append(x, 1.0)
     frames = geometry.link_frames(positions(coeffs, np.zeros(span.size, int), span, x))
     value, _ = geometry.pair_distances(frames, np.full(span.size, cap), closest_only=False)

@@ -218,14 +218,15 @@ class CollisionChecker:
             )
 
     def pair_batch(
-        self, Q: object, pairs: Sequence[tuple[int, int]]
+        self, Q: object, pairs: Sequence[tuple[int, int]], frames: Frames | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`pair` for many configurations at once: the signed distance ``(K,)``, the
         witness point on the link ``(K, 3)`` and the unit normal ``(K, 3)`` of the pair
         ``pairs[k] = (link, part)`` at ``Q[k]`` (``Q (K, dof)``, rad).
 
         The link frames of all ``K`` configurations come from one batch kinematics call (per
-        configuration, that call costs more than the GJK solve)."""
+        configuration, that call costs more than the GJK solve), or are ``frames`` when given
+        (:meth:`link_frames` of ``Q``)."""
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self.robot.dof or Q.shape[0] != len(pairs):
             raise InvalidInput(
@@ -238,7 +239,7 @@ class CollisionChecker:
         point, normal = np.zeros((len(pairs), 3)), np.zeros((len(pairs), 3))
         if not pairs:
             return distance, point, normal
-        frames = self.link_frames(Q)
+        frames = self.link_frames(Q) if frames is None else frames
         for k, (link, part) in enumerate(pairs):
             distance[k], point[k], _, normal[k] = self._narrow.precise(frames, k, link, part)
         return distance, point, normal

@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from .checker import CollisionChecker
+from .kinematics import frames_and_joints, joint_kinds
 
 
 def pair_distance_gradient(
@@ -33,13 +34,23 @@ def pair_distance_gradients(
     checker: CollisionChecker, Q: np.ndarray, pairs: Sequence[tuple[int, int]]
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`pair_distance_gradient` of ``pairs[k]`` at ``Q[k]`` for every ``k``: distances
-    ``(K,)`` m and gradients ``(K, dof)`` m/rad (the link frames of all ``K`` configurations in
-    one batch)."""
-    distance, point, normal = checker.pair_batch(Q, pairs)
+    ``(K,)`` m and gradients ``(K, dof)`` m/rad.
+
+    The link frames and the joint axes of all ``K`` configurations come from batch kinematics
+    (:mod:`.kinematics`): the witness point ``p`` moves at ``w_j x (p - o_j)`` per unit of a
+    revolute joint ``j`` carrying it (along the axis ``w_j`` for a prismatic one), which gives
+    the Jacobian's columns without one Pinocchio call per pair (those cost more than the GJK
+    solves, measured: 61 us a call)."""
     gradients = np.zeros((len(pairs), checker.robot.dof))
-    for k, (link, _) in enumerate(pairs):
-        jac = checker.robot.point_jacobian(Q[k], checker.links[link].joint, point[k])
-        gradients[k] = -normal[k] @ jac
+    if not pairs:
+        return checker.pair_batch(Q, pairs)[0], gradients
+    frames, (rots, origins) = frames_and_joints(checker.robot, checker.links, np.asarray(Q, float))
+    distance, point, normal = checker.pair_batch(Q, pairs, frames)
+    carrier = np.array([checker.links[link].joint for link, _ in pairs])
+    for j, (kind, axis) in enumerate(joint_kinds(checker.robot)):
+        w = rots[:, j, :, axis]
+        rate = w if kind == "P" else np.cross(w, point - origins[:, j])
+        gradients[:, j] = np.where(carrier >= j, -np.einsum("ki,ki->k", normal, rate), 0.0)
     return distance, gradients
 
 

@@ -125,6 +125,15 @@ def _box_frames(
     return R, p
 
 
+def frames_and_joints(
+    robot: Robot, links: Sequence[LinkBox], Q: np.ndarray
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """:func:`link_frames` and :func:`joint_frames` of ``Q`` from one pass of the kinematics."""
+    rots, origins = _joint_frames(robot, Q)
+    boxes = _stacked(*_box_frames(rots, origins, links))
+    return boxes, (np.moveaxis(rots, -1, 0), np.moveaxis(origins, -1, 0))
+
+
 def _stacked(R: list[np.ndarray], p: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """The boxes' frames as ``(k, L, 3, 3)`` and ``(k, L, 3)``, configurations first."""
     k = R[0].shape[-1] if R else 0

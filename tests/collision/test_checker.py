@@ -801,3 +801,38 @@ def test_tree_broad_phase_brackets_every_pair_and_keeps_the_distances(monkeypatc
             dense_min = np.array([dense_minimum(dense, h, 2001) for h in H_BENCH])
             assert np.all(got <= dense_min + 1e-9)
             assert np.all(got >= dense_min - dense.resolution)
+
+
+def test_pair_profiles_samples_within_the_spacing_and_exact_below_the_cap(near_path_checker):
+    checker = near_path_checker
+    built = build_batch(H_BENCH[:1], VIA, ZERO_BOUNDARY, "free")
+    spacing, cap = 0.005, 0.05
+    found = checker.pair_profiles(built.coeffs[0], spacing, cap)
+    # Independent: every box corner moves at most the spacing between consecutive samples
+    # (dense sampling between them), and the samples cover the motion end to end.
+    n = found.x.size
+    assert (found.span[0], found.x[0]) == (0, 0.0) and found.x[-1] == 1.0
+    travel = 0.0
+    for i in range(n - 1):
+        if found.span[i + 1] == found.span[i]:
+            xs = np.linspace(found.x[i], found.x[i + 1], 25)
+            spans = np.full(xs.size, found.span[i])
+        else:  # the last sample of a span and the first of the next
+            assert found.x[i + 1] == 0.0 and found.span[i + 1] == found.span[i] + 1
+            xs = np.linspace(found.x[i], 1.0, 25)
+            spans = np.full(xs.size, found.span[i])
+        Q = certificate.positions(built.coeffs, np.zeros(xs.size, int), spans, xs)
+        fk = [ROBOT.forward_kinematics(q) for q in Q]
+        for box in LINKS:
+            corners = np.array([box.corners(f[box.joint]) for f in fk])
+            path = np.linalg.norm(np.diff(corners, axis=0), axis=2).sum(axis=0).max()
+            assert path <= spacing * (1 + 1e-9)
+            travel = max(travel, path)
+    assert travel > 0.3 * spacing  # not vacuously dense
+    # Exact where below the cap: the checker's own distances at the sampled configurations.
+    Q = certificate.positions(built.coeffs, np.zeros(n, int), found.span, found.x)
+    low = found.distance.min(axis=(1, 2)) < cap
+    assert low.any()
+    np.testing.assert_allclose(
+        found.distance.min(axis=(1, 2))[low], checker.distances(Q[low]).distance, atol=2e-6
+    )
