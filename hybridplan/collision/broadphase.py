@@ -50,17 +50,18 @@ def _signed(
     """Signed distance from boxes (rotations ``(..., 3, 3)``, centres ``(..., 3)``, half
     extents broadcasting to ``(..., 3)``) to points ``(..., N, 3)``: ``(..., N)``."""
     rel = points - centre[..., None, :]
-    # The point in the box frame, R^T rel, written out (einsum was slower here).
-    rt = rot[..., None, :, :]
-    local = np.abs(
-        rt[..., 0, :] * rel[..., 0:1]
-        + rt[..., 1, :] * rel[..., 1:2]
-        + rt[..., 2, :] * rel[..., 2:3]
-    )
-    excess = local - half[..., None, :]
-    outside = np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
-    inside = np.minimum(excess.max(axis=-1), 0.0)  # minus the depth when inside
-    return outside + inside
+    r0, r1, r2 = rel[..., 0], rel[..., 1], rel[..., 2]
+    # The point in the box frame, R^T rel, one coordinate at a time: each product is over whole
+    # (..., N) arrays, not over a last axis of 3 (twice as fast, measured).
+    outside = np.zeros(r0.shape)
+    inside = np.full(r0.shape, -np.inf)
+    for c in range(3):
+        R = rot[..., None, :, c]  # (..., 1, 3): column c
+        local = np.abs(R[..., 0] * r0 + R[..., 1] * r1 + R[..., 2] * r2)
+        excess = local - half[..., None, c]
+        outside += np.maximum(excess, 0.0) ** 2
+        inside = np.maximum(inside, excess)
+    return np.sqrt(outside) + np.minimum(inside, 0.0)  # minus the depth when inside
 
 
 class PairBounds:
