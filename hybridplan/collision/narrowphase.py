@@ -119,29 +119,54 @@ class NarrowPhase:
         # as much as the GJK solve itself (2.2 against 1.4 us measured), setting one half that.
         pose, pose_b = coal.Transform3s(), coal.Transform3s()
         started: dict[int, int] = {}  # pair -> the trajectory its request's guess comes from
-        for i, p, w in zip(rows.tolist(), pairs.tolist(), whose):
-            if p < n_link_obs:
-                b, o = divmod(p, n_obs)
-                request = self._requests[b][o]
-            else:
-                s = p - n_link_obs
-                request = self._self_requests[s]
+        # Link-obstacle pairs first, then self-collision pairs: each pair's calls keep their
+        # order, so its warm starts are the same. The frames of the link-obstacle calls are
+        # gathered in one step and the distances written back in one (per call, numpy's
+        # indexing cost a fifth of the loop).
+        obstacle = pairs < n_link_obs
+        at, which = rows[obstacle], pairs[obstacle]
+        link, part = np.divmod(which, n_obs)
+        got = []
+        for R, c, p, b, o, w in zip(
+            rot[at, link],
+            centre[at, link],
+            which.tolist(),
+            link.tolist(),
+            part.tolist(),
+            [w for w, ok in zip(whose, obstacle.tolist(), strict=True) if ok],
+            strict=True,
+        ):
+            request = self._requests[b][o]
             if started.get(p) != w:
                 started[p] = w
                 request.cached_gjk_guess = _GUESS
                 request.cached_support_func_guess = _SUPPORT_GUESS
             res.clear()
-            if p < n_link_obs:
-                pose.setRotation(rot[i, b])
-                pose.setTranslation(centre[i, b])
-                value[i, p] = self._pairs[b][o](pose, self._obs_tf[o], request, res)
-            else:
-                a, b = self.self_pairs[s]
-                pose.setRotation(rot[i, a])
-                pose.setTranslation(centre[i, a])
-                pose_b.setRotation(rot[i, b])
-                pose_b.setTranslation(centre[i, b])
-                value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, request, res)
+            pose.setRotation(R)
+            pose.setTranslation(c)
+            got.append(self._pairs[b][o](pose, self._obs_tf[o], request, res))
+            request.updateGuess(res)
+        value[at, which] = got
+        selfs = ~obstacle
+        for i, p, w in zip(
+            rows[selfs].tolist(),
+            pairs[selfs].tolist(),
+            [w for w, ok in zip(whose, selfs.tolist(), strict=True) if ok],
+            strict=True,
+        ):
+            s = p - n_link_obs
+            request = self._self_requests[s]
+            if started.get(p) != w:
+                started[p] = w
+                request.cached_gjk_guess = _GUESS
+                request.cached_support_func_guess = _SUPPORT_GUESS
+            res.clear()
+            a, b = self.self_pairs[s]
+            pose.setRotation(rot[i, a])
+            pose.setTranslation(centre[i, a])
+            pose_b.setRotation(rot[i, b])
+            pose_b.setTranslation(centre[i, b])
+            value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, request, res)
             request.updateGuess(res)
         return value, np.bincount(rows, minlength=k)
 
