@@ -126,6 +126,7 @@ def plan(
             status=PlanStatus.OK if np.any(shaped.violation == 0) else assembled.status,
             message=f"paper family: {assembled.message}; {_shape_summary(shaped)}",
         )
+    shaped_at = time.perf_counter()
     diagnosis = None
     if assembled.status is not PlanStatus.OK:
         diagnosis = diagnose(
@@ -146,7 +147,7 @@ def plan(
         "swarm": swarm_done - setup,
         "refinement": refined - swarm_done if records else 0.0,
         "selection": selected_at - refined if records else selected_at - swarm_done,
-        "shape": done - selected_at,
+        "shape": shaped_at - selected_at,
         "total": done - start,
     }
     front, selected = assembled.front, assembled.selected

@@ -107,9 +107,9 @@ class NarrowPhase:
         if owner is not None:
             order = np.argsort(owner[rows], kind="stable")
             rows, pairs = rows[order], pairs[order]
-            whose = owner[rows].tolist()
+            whose = owner[rows]
         else:
-            whose = [0] * rows.size
+            whose = np.zeros(rows.size, int)
         value = lower.copy()
         res = coal.DistanceResult()
         n_obs = self.n_parts
@@ -133,7 +133,7 @@ class NarrowPhase:
             which.tolist(),
             link.tolist(),
             part.tolist(),
-            [w for w, ok in zip(whose, obstacle.tolist(), strict=True) if ok],
+            whose[obstacle].tolist(),
             strict=True,
         ):
             request = self._requests[b][o]
@@ -151,7 +151,7 @@ class NarrowPhase:
         for i, p, w in zip(
             rows[selfs].tolist(),
             pairs[selfs].tolist(),
-            [w for w, ok in zip(whose, selfs.tolist(), strict=True) if ok],
+            whose[selfs].tolist(),
             strict=True,
         ):
             s = p - n_link_obs

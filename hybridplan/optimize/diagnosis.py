@@ -89,7 +89,9 @@ def diagnose(
     clearance = float(front.clearance[selected])
     link = obstacle = time = nearest = None
     checker = problem.collision
-    if checker is not None and clearance <= problem.margin:
+    colliding = checker is not None and clearance <= problem.margin
+    if colliding:
+        assert checker is not None  # for the type checker: colliding needs a checker
         spline = problem.spline(front.intervals[selected])
         found = checker.clearance(spline.coeffs[None], spline.intervals[None])
         time = float(found.time[0])
@@ -98,7 +100,6 @@ def diagnose(
         obstacle = int(checker.owner[int(at.obstacle[0])])
         nearest = int(np.argmin(np.abs(spline.via_times - time)))
     advice = []
-    colliding = checker is not None and clearance <= problem.margin
     if colliding:
         if not shape_on:
             advice.append(Advice.SHAPE_FREEDOM)
