@@ -85,7 +85,7 @@ class PairBounds:
         self.link_outer = np.linalg.norm(self.link_half, axis=1)
         self.tree = cKDTree(self.center) if len(parts) > TREE_FROM else None
         self.largest = float(self.outer.max(initial=0.0))
-        self.pieces = [_pieces(half) for half in self.link_half]
+        self.pieces = [] if self.tree is None else [_pieces(half) for half in self.link_half]
 
     def __call__(self, frames: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds ``(k, P)`` on every pair's signed distance: the ``L * O``

@@ -165,7 +165,7 @@ def clearance(
     same = np.flatnonzero(step[:-1] == step[1:])
     ic, js, x0, x1 = cand[same], span[same], x[same], x[same + 1]
     a0, a1 = axis[same], axis[same + 1]
-    motion = groups.motion(link_motion(geometry.link_lever_arms, coeffs, ic, js, x0, x1, a0, a1))
+    motion = groups.motion(coeffs, ic, js, x0, x1, a0, a1)
     loose = _bound(lb[same], lb[same + 1], motion) <= cap[ic]
     needed = np.zeros(x.size, bool)
     needed[same[loose]] = True
@@ -211,9 +211,7 @@ def clearance(
             x0, x1 = np.concatenate([x0, xm]), np.concatenate([xm, x1])
             d0, d1 = np.concatenate([d0, dm]), np.concatenate([dm, d1])
             a0, a1 = np.concatenate([a0, am]), np.concatenate([am, a1])
-            motion = groups.motion(
-                link_motion(geometry.link_lever_arms, coeffs, ic, js, x0, x1, a0, a1)
-            )
+            motion = groups.motion(coeffs, ic, js, x0, x1, a0, a1)
     times = np.concatenate([np.zeros((m, 1)), np.cumsum(spans, axis=1)], axis=1)
     rows = np.arange(m)
     when = times[rows, state.span] + state.x * spans[rows, np.minimum(state.span, n_spans - 1)]
@@ -235,6 +233,7 @@ class _Groups:
     def __init__(self, geometry: SampledGeometry) -> None:
         self.n_links, self.n_parts = len(geometry.links), len(geometry.parts)
         self.self_pairs = np.array(geometry.self_pairs, int).reshape(-1, 2)
+        self.arms = geometry.link_lever_arms
 
     def least(self, values: np.ndarray) -> np.ndarray:
         """``(k, G)``: the smallest value of each group, from every pair's ``(k, P)``."""
@@ -242,9 +241,19 @@ class _Groups:
         per_link = values[:, :split].reshape(values.shape[0], self.n_links, self.n_parts)
         return np.concatenate([per_link.min(axis=2, initial=np.inf), values[:, split:]], axis=1)
 
-    def motion(self, links: np.ndarray) -> np.ndarray:
-        """``(p, G)`` from the boxes' motions ``(p, L)``: half a self distance changes at most
-        by the mean of its two boxes' motions."""
+    def motion(
+        self,
+        coeffs: np.ndarray,
+        cand: np.ndarray,
+        span: np.ndarray,
+        x0: np.ndarray,
+        x1: np.ndarray,
+        axis0: np.ndarray,
+        axis1: np.ndarray,
+    ) -> np.ndarray:
+        """``(p, G)``: each group's motion on the intervals, from the boxes' (:func:`link_motion`);
+        half a self distance changes at most by the mean of its two boxes' motions."""
+        links = link_motion(self.arms, coeffs, cand, span, x0, x1, axis0, axis1)
         a, b = self.self_pairs.T
         return np.concatenate([links, 0.5 * (links[:, a] + links[:, b])], axis=1)
 
