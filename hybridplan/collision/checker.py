@@ -217,6 +217,19 @@ class CollisionChecker:
                 f"{len(self.parts)} obstacle parts"
             )
 
+    def _batch_input(self, Q: object, pairs: Sequence[tuple[int, int]]) -> np.ndarray:
+        """``Q`` as ``(K, dof)`` floats, one configuration per pair of ``pairs``, each pair in
+        range; :class:`InvalidInput` otherwise."""
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != self.robot.dof or Q.shape[0] != len(pairs):
+            raise InvalidInput(
+                f"Q must have shape ({len(pairs)}, {self.robot.dof}), one configuration per "
+                f"pair, but has shape {Q.shape}"
+            )
+        for link, part in pairs:
+            self._check_pair(link, part)
+        return Q
+
     def pair_batch(
         self, Q: object, pairs: Sequence[tuple[int, int]], frames: Frames | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -227,14 +240,7 @@ class CollisionChecker:
         The link frames of all ``K`` configurations come from one batch kinematics call (per
         configuration, that call costs more than the GJK solve), or are ``frames`` when given
         (:meth:`link_frames` of ``Q``)."""
-        Q = np.asarray(Q, dtype=float)
-        if Q.ndim != 2 or Q.shape[1] != self.robot.dof or Q.shape[0] != len(pairs):
-            raise InvalidInput(
-                f"Q must have shape ({len(pairs)}, {self.robot.dof}), one configuration per "
-                f"pair, but has shape {Q.shape}"
-            )
-        for link, part in pairs:
-            self._check_pair(link, part)
+        Q = self._batch_input(Q, pairs)
         distance = np.zeros(len(pairs))
         point, normal = np.zeros((len(pairs), 3)), np.zeros((len(pairs), 3))
         if not pairs:

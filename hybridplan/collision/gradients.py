@@ -41,10 +41,11 @@ def pair_distance_gradients(
     revolute joint ``j`` carrying it (along the axis ``w_j`` for a prismatic one), which gives
     the Jacobian's columns without one Pinocchio call per pair (those cost more than the GJK
     solves, measured: 61 us a call)."""
+    Q = checker._batch_input(Q, pairs)
     gradients = np.zeros((len(pairs), checker.robot.dof))
     if not pairs:
-        return checker.pair_batch(Q, pairs)[0], gradients
-    frames, (rots, origins) = frames_and_joints(checker.robot, checker.links, np.asarray(Q, float))
+        return np.zeros(0), gradients
+    frames, (rots, origins) = frames_and_joints(checker.robot, checker.links, Q)
     distance, point, normal = checker.pair_batch(Q, pairs, frames)
     carrier = np.array([checker.links[link].joint for link, _ in pairs])
     for j, (kind, axis) in enumerate(joint_kinds(checker.robot)):
