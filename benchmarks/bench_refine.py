@@ -9,14 +9,18 @@ by seed in one process, against the deterministic epsilon-constraint reference f
 :func:`hybridplan.reference_front`. Targets (issue 4): refining every member takes 5 s or less,
 the refined front's hypervolume is at least 0.999 of the reference's, and its minimum time is
 within 0.01 % of the reference's. The full run also refines the selected member and the whole
-front of obstacle scene (c). Both runs time the refinement's distance constraints on scene (c):
-a working set of link-obstacle pairs evaluated one pair at a time against the batch the
-refinement uses (one kinematics call for all its configurations). Prints medians; not a test.
+front of obstacle scene (c), against a multistart reference for its minimum time (minimum-time
+solves from the six fastest members of the swarm fronts of seeds 0-4; target, issue 14: the
+refined front's minimum time within 0.1 % of it). Both runs time the refinement's distance
+constraints on scene (c): a working set of link-obstacle pairs evaluated one pair at a time
+against the batch the refinement uses (one kinematics call for all its configurations). Prints
+medians; not a test.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import time
 from collections import Counter
@@ -109,9 +113,41 @@ def obstacle_free(seeds: list[int], points: int, swarm: hp.SwarmConfig) -> None:
         )
 
 
+def multistart_min_time(
+    scene: str, seeds: list[int], starts: int, swarm: hp.SwarmConfig
+) -> tuple[float, list[float]]:
+    """A multistart reference for the minimum time of an obstacle scene: for each seed, the
+    swarm's front (no refinement), and from each of its ``starts`` fastest feasible members
+    one minimum-time solve (``Refiner.solve(h, "time")``, no bound on
+    the jerk). Returns the least exactly feasible duration and every start's result (``nan``:
+    infeasible; the least is ``nan`` when none is feasible)."""
+    via, obs = paper.obstacle_scene(scene)
+    found: list[float] = []
+    for seed in seeds:
+        result = hp.plan(via, obs, limits=paper.limits(), config=_config("none", seed, swarm))
+        front = result.front
+        feasible = np.flatnonzero(front.violation == 0)
+        order = feasible[np.argsort(front.objectives[feasible, 0])]
+        picks = order[:starts]
+        refiner = hp.Refiner(result.problem, hp.RefineConfig())
+        for i in picks:
+            sol = refiner.solve(front.intervals[i], "time")
+            ok = sol.evaluation.violation[0] == 0
+            found.append(float(sol.evaluation.objectives[0, 0]) if ok else math.nan)
+    feasible_found = [t for t in found if math.isfinite(t)]
+    return (min(feasible_found) if feasible_found else math.nan), found
+
+
 def obstacles(scene: str, swarm: hp.SwarmConfig, members: tuple[str, ...]) -> None:
     via, obs = paper.obstacle_scene(scene)
-    print(f"\nObstacle scene ({scene}), seed 0")
+    start = time.perf_counter()
+    best, found = multistart_min_time(scene, [0, 1, 2, 3, 4], 6, swarm)
+    print(
+        f"\nObstacle scene ({scene}): multistart reference minimum time {best:.4f} s "
+        f"({np.isfinite(found).sum()} of {len(found)} solves feasible, seeds 0-4, 6 starts "
+        f"each, {time.perf_counter() - start:.1f} s)"
+    )
+    print(f"Obstacle scene ({scene}), seed 0")
     print(
         f"{'refine':>10} {'min time':>10} {'hypervol':>10} {'accepted':>10} "
         f"{'swarm s':>8} {'refine s':>9}"
@@ -120,10 +156,11 @@ def obstacles(scene: str, swarm: hp.SwarmConfig, members: tuple[str, ...]) -> No
         result = hp.plan(via, obs, limits=paper.limits(), config=_config(refine, 0, swarm))
         n = len(result.refinements)
         ok = sum(r.accepted for r in result.refinements)
+        ratio = result.metrics.min_time / best
         print(
             f"{refine:>10} {result.metrics.min_time:>10.4f} {result.metrics.hypervolume:>10.4f} "
             f"{f'{ok}/{n}':>10} {result.timings['swarm']:>8.2f} "
-            f"{result.timings['refinement']:>9.2f}"
+            f"{result.timings['refinement']:>9.2f}   min time / reference {ratio:.5f}"
         )
         kept = Counter(rejection_reason(r) for r in result.refinements if not r.accepted)
         for reason, count in kept.most_common():
@@ -168,6 +205,8 @@ def main() -> None:
         swarm = hp.SwarmConfig(size=20, iterations=10, repository=20)
         obstacle_free([0], points=6, swarm=swarm)
         distance_batch((10,), repeats=3)
+        best, _ = multistart_min_time("a", [0], 1, swarm)
+        print(f"\nscene (a), one minimum-time start: {best:.4f} s")
         return
     swarm = hp.SwarmConfig()
     obstacle_free([0, 1, 2, 3, 4], points=100, swarm=swarm)

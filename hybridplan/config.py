@@ -264,9 +264,10 @@ class RefineConfig:
         member's duration (``S1 <= T_m``); ``"jerk"`` minimises the duration within the member's
         jerk (``S2 <= J_m``).
     anchors : bool
-        With ``members="all"``, also solve for the fastest trajectory (from the fastest member)
-        and for the smoothest one (from the smoothest member) and add both to the front: the two
-        ends no epsilon-constraint of an existing member can reach.
+        With ``members="all"``, also solve for the fastest trajectory (from the fastest member;
+        with obstacles from each of the five fastest, as the minimum time then has local minima)
+        and for the smoothest one (from the smoothest member) and add them to the front: the
+        two ends no epsilon-constraint of an existing member can reach.
     fill_gaps : int
         With ``members="all"``, after the members and anchors: this many extra solves, each at
         the middle duration of the front's widest gap (by the area it leaves uncovered, the

@@ -437,6 +437,70 @@ def test_refinement_pushes_the_clearance_to_the_margin(scene_a, fastest):
     assert solution.intervals.sum() >= fastest.intervals.sum() * (1.0 - 1e-9)
 
 
+@pytest.fixture(scope="module")
+def scene_c_members():
+    """A small swarm's front on scene (c) (its members pass close to the obstacles): the problem
+    and three feasible members, the fastest, the middle one and the smoothest."""
+    via, obstacles = paper.obstacle_scene("c")
+    swarm = hp.SwarmConfig(size=30, iterations=15, repository=30)
+    config = hp.PlannerConfig(swarm=swarm, seed=3, interval_bounds=BOUNDS)
+    result = hp.plan(via, obstacles, limits=LIMITS, config=config)
+    front = result.front
+    feasible = np.flatnonzero(front.violation == 0)
+    order = feasible[np.argsort(front.objectives[feasible, 0])]
+    assert order.size >= 3
+    return result.problem, front.intervals[order[[0, order.size // 2, -1]]]
+
+
+# The members the default swarm (seed 0) selects in scenes (b) and (c), certified 0.5 and 0.8 mm
+# clear: from them, steps of the exchange loop without a trust region went up to 0.37 m into an
+# obstacle, and the solves ended with a worse member or none.
+CLOSE_MEMBERS = {
+    "b": [1.904984012173243, 4.906814707062441, 2.091237580080561, 4.013955668797003, 0.459919406],
+    "c": [0.05, 5.0, 2.868314093941516, 5.0, 0.77326265163486],
+}
+
+
+@pytest.mark.parametrize("scene", sorted(CLOSE_MEMBERS))
+def test_refinement_with_obstacles_never_loses_ground(scene):
+    """From a feasible member every accepted step is feasible and better: the result meets the
+    budget, lowers the jerk and passes a dense check of limits and clearance."""
+    via, obstacles = paper.obstacle_scene(scene)
+    checker = hp.CollisionChecker(hp.puma560(), obstacles, puma560_link_boxes())
+    problem = TrajectoryProblem(via, LIMITS, BOUNDS, collision=checker)
+    h = np.array(CLOSE_MEMBERS[scene])
+    start = problem.evaluate(h[None])
+    assert start.violation[0] == 0
+    F0 = start.objectives[0]
+    sol = Refiner(problem).solve(h, "jerk", float(F0[0]))
+    assert sol.feasible
+    F1 = sol.evaluation.objectives[0]
+    assert F1[0] <= F0[0] and F1[1] < F0[1]
+    assert problem.certified_clearance(sol.intervals[None])[0] > problem.margin
+    assert dense_clearance(checker, problem, sol.intervals) > problem.margin
+    assert_dense_feasible(problem, sol.intervals)
+
+
+@pytest.mark.parametrize("rounds", [1, 2])
+def test_a_kept_member_says_whether_it_was_shown_optimal(scene_c_members, rounds):
+    """With few rounds a solve may end before any step is accepted: the member is then kept, as
+    ALREADY_OPTIMAL only when Ipopt's last solve ended inside the trust region (CONVERGED),
+    else as NO_BETTER_STEP; an accepted result weakly dominates its member."""
+    problem, members = scene_c_members
+    refiner = Refiner(problem, RefineConfig(max_rounds=rounds))
+    for h in members:
+        record = refiner.refine(h)
+        if record.accepted:
+            assert record.reason is hp.RefineReason.IMPROVED
+            assert np.all(record.after <= record.before) and record.violation_after == 0
+        else:
+            np.testing.assert_array_equal(record.intervals, h)
+            np.testing.assert_array_equal(record.after, record.before)
+            shown = record.outcome is hp.SolveOutcome.CONVERGED
+            expected = hp.RefineReason.ALREADY_OPTIMAL if shown else hp.RefineReason.NO_BETTER_STEP
+            assert record.reason is expected
+
+
 # ----------------------------------------------------------------------------------------------
 # the planner
 # ----------------------------------------------------------------------------------------------

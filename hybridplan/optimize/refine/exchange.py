@@ -15,6 +15,16 @@ along the current iterate, sampled a quarter of the collision resolution of arm 
 with the points of earlier rounds, to at least a target a little above the margin. The exact
 certificate of the result decides; where it falls short of the margin, the next round raises the
 target by the shortfall.
+
+With obstacles the working set sees only the pairs near the current path, so a long step can run
+into an obstacle it has not seen (on the paper's scene (b) a step of one round went 0.37 m into
+one, and ten rounds never got back). There, once an iterate is feasible, each round's step stays
+within a trust region around the last accepted iterate, relative to its intervals: a step is
+accepted only if its exact check finds it feasible and better, the region grows after an
+accepted step and shrinks after a refused one, and the points of refused steps stay in the
+working sets. A feasible start can therefore only improve, and a solve that ends inside the
+region with nothing gained shows that its round's NLP has no descent direction there. An
+infeasible start (a repair) takes every step, without a region, until an iterate is feasible.
 """
 
 from __future__ import annotations
@@ -41,6 +51,18 @@ _DISTANCE_BAND = 0.05
 # The first distance target sits this many collision resolutions above the margin; a round
 # whose certificate falls short raises it by the shortfall.
 _CLEARANCE_BACKOFF = 0.1
+# The trust region with obstacles: the first step may change each interval by this fraction of
+# it; the fraction grows by _GROW after an accepted step and shrinks by _SHRINK after a refused
+# one, and the solve ends when it falls below _TRUST_MIN.
+_TRUST_START = 0.05
+_GROW = 2.0
+_SHRINK = 0.25
+_TRUST_MAX = 1.0
+_TRUST_MIN = 1e-7
+# A feasible iterate's working-set points closer than the target are held at their distance
+# (hold 1); when that alone stops Ipopt, one more round lets each close the gap to the margin by
+# half (hold 0.5), so that "no descent direction" is not an artefact of the holding.
+_HOLD_RELAXED = 0.5
 
 
 class ExchangeLoop:
@@ -60,17 +82,13 @@ class ExchangeLoop:
             raise InvalidInput(f"minimise must be 'time' or 'jerk', got {minimise!r}")
         problem = self.problem
         start = self.member(h0)
-        resolution = problem.collision.resolution if problem.collision else 0.0
-        # Distances are held at sampled local minima, which move as h changes: the target's
-        # head room over the margin absorbs that, and grows where a certificate falls short.
-        target = problem.margin + _CLEARANCE_BACKOFF * resolution
+        if problem.collision is not None:
+            return self._solve_in_region(start, minimise, budget)
         status, iterations = "", 0
-        candidate, distances = start, None
+        candidate = start
         for round_ in range(1, self.config.max_rounds + 1):
-            built = problem.build(candidate[None])
-            limits = self._limit_set(built)
-            distances = self._distance_set(built, target, distances)
-            solver, lbg, ubg = self.nlp.build(limits, distances, minimise, budget)
+            limits = self._limit_set(problem.build(candidate[None]))
+            solver, lbg, ubg = self.nlp.build(limits, None, minimise, budget)
             sol = solver(x0=candidate, lbx=problem.lower, ubx=problem.upper, lbg=lbg, ubg=ubg)
             stats = solver.stats()
             status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
@@ -95,11 +113,6 @@ class ExchangeLoop:
                     round_,
                     f"Ipopt failed ({status}) in round {round_}",
                 )
-            if found.collision[0] > 0 and found.clearance[0] > target - resolution:
-                # Clear at the constrained points, but the certificate fell short of the
-                # margin: aim higher by the shortfall.
-                shortfall = problem.margin - found.clearance[0]
-                target += shortfall + _CLEARANCE_BACKOFF * resolution
         return Solution(
             candidate,
             found,
@@ -110,6 +123,102 @@ class ExchangeLoop:
             f"the exact check still fails after {self.config.max_rounds} rounds "
             f"(cv = {found.violation[0]:.3g})",
         )
+
+    def _solve_in_region(self, start: np.ndarray, minimise: Objective, budget: float) -> Solution:
+        """:meth:`solve` with obstacles: each step within a trust region around the last
+        accepted iterate, accepted only if its exact check finds it better (module docstring).
+        Returns the last accepted iterate."""
+        problem = self.problem
+        assert problem.collision is not None  # only called with obstacles
+        target = problem.margin + _CLEARANCE_BACKOFF * problem.collision.resolution
+        current, best = start, problem.evaluate(start[None])
+        built = problem.build(current[None])
+        limits = self._limit_set(built)
+        distances = self._distance_set(built, target, None)
+        radius, hold, status, iterations = _TRUST_START, 1.0, "", 0
+        for round_ in range(1, self.config.max_rounds + 1):
+            feasible = bool(best.violation[0] == 0)
+            held = self._held(distances, built, target, feasible, hold)
+            solver, lbg, ubg = self.nlp.build(limits, held, minimise, budget)
+            if feasible:
+                low = np.maximum(problem.lower, current * (1.0 - radius))
+                high = np.minimum(problem.upper, current * (1.0 + radius))
+            else:
+                # A repair needs long steps (out of a collision 0.3 m deep on scene (a)): no
+                # region until an iterate is feasible, and every step taken.
+                low, high = problem.lower, problem.upper
+            sol = solver(x0=current, lbx=low, ubx=high, lbg=lbg, ubg=ubg)
+            stats = solver.stats()
+            status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
+            solved = bool(stats["success"]) or status == "Solved_To_Acceptable_Level"
+            raw = np.asarray(sol["x"], dtype=float).ravel()
+            if not np.all(np.isfinite(raw)):
+                message = f"Ipopt returned no usable point ({status}) in round {round_}"
+                outcome = SolveOutcome.NO_USABLE_POINT
+                return Solution(current, best, outcome, status, iterations, round_, message)
+            candidate, found = self._within_budget(raw, minimise, budget)
+            # Inside the region: no bound of the region holds the step back, so Ipopt's point is
+            # a stationary point of the round's NLP itself.
+            inside = bool(np.all((raw > low + 1e-9 * current) | (low == problem.lower)))
+            inside &= bool(np.all((raw < high - 1e-9 * current) | (high == problem.upper)))
+            if not feasible:
+                current, best = candidate, found
+                built = problem.build(current[None])
+                limits = self._limit_set(built)
+                if found.violation[0] > 0 and not solved:
+                    message = f"Ipopt failed ({status}) in round {round_}"
+                    outcome = SolveOutcome.SOLVER_FAILED
+                    return Solution(current, best, outcome, status, iterations, round_, message)
+                target = self._raised(target, found)
+                distances = self._distance_set(built, target, distances)
+                continue
+            if _better(found, best, minimise, budget):
+                current, best, hold = candidate, found, 1.0
+                radius = min(_TRUST_MAX, radius * _GROW)
+                built = problem.build(current[None])
+                limits = self._limit_set(built)
+                distances = self._distance_set(built, target, distances)
+                if best.violation[0] == 0 and inside and solved:
+                    message = f"Ipopt: {status}; {round_} rounds"
+                    outcome = SolveOutcome.CONVERGED
+                    return Solution(current, best, outcome, status, iterations, round_, message)
+                continue
+            if found.violation[0] == 0 and inside and solved:
+                # Feasible but no better, from a step the region did not hold back: the
+                # round's NLP has no descent direction at the current iterate, unless the
+                # points held at their own distance are what stops it.
+                if held is not None and hold == 1.0 and np.any(held.bound < target):
+                    hold = _HOLD_RELAXED
+                    continue
+                message = f"Ipopt: {status}; no descent direction found in round {round_}"
+                outcome = SolveOutcome.CONVERGED
+                return Solution(current, best, outcome, status, iterations, round_, message)
+            radius *= _SHRINK
+            target = self._raised(target, found)
+            # The refused step's critical points and close pairs join the working sets.
+            refused = problem.build(candidate[None])
+            limits = _union(limits, self._limit_set(refused))
+            distances = self._distance_set(refused, target, distances)
+            if radius < _TRUST_MIN:
+                break
+        outcome = SolveOutcome.STALLED if best.violation[0] == 0 else SolveOutcome.ROUNDS_EXHAUSTED
+        message = (
+            f"stopped after {round_} rounds with a feasible iterate (trust region {radius:.3g})"
+            if best.violation[0] == 0
+            else f"the exact check still fails after {round_} rounds (cv = {best.violation[0]:.3g})"
+        )
+        return Solution(current, best, outcome, status, iterations, round_, message)
+
+    def _raised(self, target: float, found: Evaluation) -> float:
+        """The distance target after a step whose exact check is ``found``: where the step
+        cleared the constrained points but its certificate fell short of the margin, raised by
+        the shortfall (and the back-off once more)."""
+        problem = self.problem
+        assert problem.collision is not None  # only called with obstacles
+        resolution = problem.collision.resolution
+        if found.collision[0] > 0 and found.clearance[0] > target - resolution:
+            return target + problem.margin - found.clearance[0] + _CLEARANCE_BACKOFF * resolution
+        return target
 
     def member(self, h: object) -> np.ndarray:
         """One decision vector ``h`` checked and clipped to the interval bounds (within
@@ -212,5 +321,54 @@ class ExchangeLoop:
             np.array([p[0] for p in ordered], int),
             np.array([p[1] for p in ordered]),
             [(p[2], p[3]) for p in ordered],
-            target,
+            np.full(len(ordered), target),
         )
+
+    def _held(
+        self,
+        distances: DistanceSet | None,
+        built: Construction,
+        target: float,
+        feasible: bool,
+        hold: float,
+    ) -> DistanceSet | None:
+        """The working set's bounds for a round from the current iterate (its spline ``built``):
+        the ``target`` where the iterate is infeasible; else the target at points at least that
+        far, and ``margin + hold * (d - margin)`` at points closer (``d`` the iterate's own
+        distance there), so that a feasible iterate satisfies its round's NLP and Ipopt starts
+        from a feasible point."""
+        if distances is None or not distances.pairs or not feasible:
+            return distances
+        checker = self.problem.collision
+        assert checker is not None  # distance sets come only from a checker
+        coeffs = built.coeffs[0][distances.span]  # (K, 6, dof)
+        powers = distances.x[:, None] ** np.arange(coeffs.shape[1])
+        Q = np.einsum("kp,kpd->kd", powers, coeffs)
+        now = checker.pair_batch(Q, distances.pairs)[0]
+        margin = self.problem.margin
+        bound = np.where(now >= target, target, margin + hold * np.maximum(now - margin, 0.0))
+        return DistanceSet(distances.span, distances.x, distances.pairs, bound)
+
+
+def _better(found: Evaluation, best: Evaluation, minimise: Objective, budget: float) -> bool:
+    """Whether a step to ``found`` is accepted from the feasible iterate ``best`` (exact
+    evaluations of one row): feasible, with a lower minimised objective and the other within
+    ``budget``."""
+    column = 0 if minimise == "time" else 1
+    F, F0 = found.objectives[0], best.objectives[0]
+    return bool(found.violation[0] == 0 and F[column] < F0[column] and F[1 - column] <= budget)
+
+
+def _union(first: LimitSet, second: LimitSet) -> LimitSet:
+    """The critical points of two iterates as one working set, each (span, joint, order, x)
+    once."""
+    span, joint, order, x, bend = (
+        np.concatenate([a, b])
+        for a, b in zip(
+            (first.span, first.joint, first.order, first.x, first.curvature),
+            (second.span, second.joint, second.order, second.x, second.curvature),
+        )
+    )
+    _, keep = np.unique(np.stack([span, joint, order, x]), axis=1, return_index=True)
+    keep.sort()
+    return LimitSet(span[keep], joint[keep], order[keep], x[keep], bend[keep])

@@ -68,11 +68,12 @@ def refine_front(
     jobs: list[Job] = [MemberJob(X[i]) for i in chosen]
     feasible = np.flatnonzero(CV == 0)
     if config.members == "all" and config.anchors and feasible.size:
-        fastest = feasible[np.argmin(F[feasible, 0])]
+        by_time = feasible[np.argsort(F[feasible, 0], kind="stable")]
+        starts = 1 if refiner.problem.collision is None else _TIME_STARTS_WITH_OBSTACLES
         smoothest = feasible[np.argmin(F[feasible, 1])]
-        minimise: Objective
-        for index, minimise in ((fastest, "time"), (smoothest, "jerk")):
-            jobs.append(AnchorJob(X[index], F[index], float(CV[index]), minimise))
+        for index in by_time[:starts]:
+            jobs.append(AnchorJob(X[index], F[index], float(CV[index]), "time"))
+        jobs.append(AnchorJob(X[smoothest], F[smoothest], float(CV[smoothest]), "jerk"))
     done = run(refiner, jobs, callback)
     for i, record in zip(chosen, done):
         note(record, i)
@@ -87,6 +88,12 @@ def refine_front(
             if callback is not None:
                 callback(gap)
     return out, tuple(records)
+
+
+# With obstacles the minimum time has local minima (from the six fastest members of scene (c),
+# seed 0, the solves ended between 9.414 and 9.469 s): the fastest anchor is solved from this
+# many of the fastest feasible members. Without obstacles one start finds the family's minimum.
+_TIME_STARTS_WITH_OBSTACLES = 5
 
 
 @dataclass(frozen=True)

@@ -43,12 +43,13 @@ class LimitSet:
 
 @dataclass(frozen=True)
 class DistanceSet:
-    """Clearance minima imposed in a round, ``(K,)`` each, and the target distance (m)."""
+    """Clearance minima imposed in a round, ``(K,)`` each, and the least distance (m) the round
+    allows at each (``bound``: the target, or less where the current iterate is closer)."""
 
     span: np.ndarray
     x: np.ndarray
     pairs: list[tuple[int, int]]
-    target: float
+    bound: np.ndarray
 
 
 class EpsilonNLP:
@@ -151,7 +152,7 @@ class EpsilonNLP:
             assert problem.collision is not None  # distance pairs come only from a checker
             callback = DistanceCallback(problem.collision, distances.pairs)
             parts.append(callback(ca.vec(configurations.T)))
-            lower.append(np.full(len(distances.pairs), distances.target))
+            lower.append(distances.bound)
             upper.append(np.full(len(distances.pairs), np.inf))
         objective = self._jerk if minimise == "jerk" else self._duration
         g = ca.vertcat(*parts) if parts else ca.MX(0, 1)

@@ -33,13 +33,18 @@ class SolveOutcome(enum.Enum):
     """How the exchange loop of one solve ended."""
 
     CONVERGED = "converged"
-    """The exact check passed: the candidate satisfies every limit and the margin."""
+    """The exact check passed: the candidate satisfies every limit and the margin. With
+    obstacles, Ipopt's last solve also ended inside the trust region: a stationary point of its
+    round's NLP."""
     NO_USABLE_POINT = "no usable point"
     """Ipopt returned a non-finite point; the start is returned."""
     SOLVER_FAILED = "solver failed"
     """Ipopt failed (not even an acceptable level) and the exact check did not pass."""
     ROUNDS_EXHAUSTED = "rounds exhausted"
     """The exact check still failed after ``RefineConfig.max_rounds`` rounds."""
+    STALLED = "stalled"
+    """With obstacles: the last accepted iterate passes the exact check, but the rounds ran out
+    or the trust region shrank to nothing before a solve ended inside it."""
 
 
 class RefineReason(enum.Enum):
@@ -50,7 +55,11 @@ class RefineReason(enum.Enum):
     ADDED = "added"
     """An anchor or a gap filler passed the exact check and joined the front."""
     ALREADY_OPTIMAL = "already optimal"
-    """The result equals the member to the solver's tolerance: the member is kept."""
+    """The result equals the member to the solver's tolerance, or (with obstacles) Ipopt found
+    no descent direction from it: the member is kept."""
+    NO_BETTER_STEP = "no better step"
+    """With obstacles: no step the exact check finds better was found before the trust region
+    shrank to nothing or the rounds ran out; the member is kept, not shown optimal."""
     NOT_DOMINATING = "not dominating"
     """The result is feasible but does not weakly dominate the member, which is kept."""
     INFEASIBLE_RESULT = "infeasible result"
@@ -74,8 +83,9 @@ class Solution:
 
     @property
     def feasible(self) -> bool:
-        """Whether the exact check passed (:attr:`SolveOutcome.CONVERGED`)."""
-        return self.outcome is SolveOutcome.CONVERGED
+        """Whether the exact check passed (:attr:`SolveOutcome.CONVERGED`, or
+        :attr:`SolveOutcome.STALLED` with obstacles)."""
+        return self.outcome in (SolveOutcome.CONVERGED, SolveOutcome.STALLED)
 
 
 @dataclass(frozen=True)

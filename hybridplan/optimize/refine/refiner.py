@@ -19,7 +19,7 @@ from ...config import EpsilonForm, RefineConfig
 from ...errors import InvalidInput
 from ..problem import TrajectoryProblem
 from .exchange import ExchangeLoop
-from .records import Objective, Refinement, RefineReason, Solution, SolveKind
+from .records import Objective, Refinement, RefineReason, Solution, SolveKind, SolveOutcome
 
 
 class Refiner:
@@ -65,7 +65,15 @@ class Refiner:
             minimise, limit = ("time" if budget == "time" else "jerk"), math.inf
         sol = self.solve(h0, minimise, limit)
         F1, cv1 = sol.evaluation.objectives[0], float(sol.evaluation.violation[0])
-        if cv0 == 0:
+        if cv0 == 0 and np.array_equal(sol.intervals, h0):
+            # With obstacles, no step was accepted: shown optimal if Ipopt's last solve ended
+            # inside the trust region, else only not improved.
+            better = False
+            if sol.outcome is SolveOutcome.CONVERGED:
+                reason, why = RefineReason.ALREADY_OPTIMAL, "no descent direction from it"
+            else:
+                reason, why = RefineReason.NO_BETTER_STEP, "no better step was found"
+        elif cv0 == 0:
             better = cv1 == 0 and bool(np.all(F1 <= F0))
             if better:
                 reason = RefineReason.IMPROVED
