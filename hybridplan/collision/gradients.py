@@ -48,10 +48,24 @@ def pair_distance_gradients(
     frames, (rots, origins) = frames_and_joints(checker.robot, checker.links, Q)
     distance, point, normal = checker.pair_batch(Q, pairs, frames)
     carrier = np.array([checker.links[link].joint for link, _ in pairs])
-    for j, (kind, axis) in enumerate(joint_kinds(checker.robot)):
-        w = rots[:, j, :, axis]
-        rate = w if kind == "P" else np.cross(w, point - origins[:, j])
-        gradients[:, j] = np.where(carrier >= j, -np.einsum("ki,ki->k", normal, rate), 0.0)
+    kinds = joint_kinds(checker.robot)
+    joints = np.arange(len(kinds))
+    # (K, dof, 3): every joint's axis, column `axis` of its rotation.
+    w = np.swapaxes(rots, -1, -2)[:, joints, [axis for _, axis in kinds]]
+    arm = point[:, None, :] - origins  # (K, dof, 3)
+    # w x arm for all joints at once (np.cross costs more in its axis shuffling than the sum).
+    rate = np.stack(
+        [
+            w[..., 1] * arm[..., 2] - w[..., 2] * arm[..., 1],
+            w[..., 2] * arm[..., 0] - w[..., 0] * arm[..., 2],
+            w[..., 0] * arm[..., 1] - w[..., 1] * arm[..., 0],
+        ],
+        axis=-1,
+    )
+    prismatic = np.array([kind == "P" for kind, _ in kinds])
+    rate[:, prismatic] = w[:, prismatic]
+    along = -np.einsum("ki,kji->kj", normal, rate)
+    gradients[:] = np.where(carrier[:, None] >= joints[None, :], along, 0.0)
     return distance, gradients
 
 
