@@ -56,7 +56,8 @@ class RefineReason(enum.Enum):
     """An anchor or a gap filler passed the exact check and joined the front."""
     ALREADY_OPTIMAL = "already optimal"
     """The result equals the member to the solver's tolerance, or (with obstacles) Ipopt found
-    no descent direction from it: the member is kept."""
+    no descent direction from it for the round's working sets: the member is kept. (A later
+    solve with other working sets may still improve it.)"""
     NO_BETTER_STEP = "no better step"
     """With obstacles: no step the exact check finds better was found before the trust region
     shrank to nothing or the rounds ran out; the member is kept, not shown optimal."""

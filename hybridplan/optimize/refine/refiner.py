@@ -66,11 +66,12 @@ class Refiner:
         sol = self.solve(h0, minimise, limit)
         F1, cv1 = sol.evaluation.objectives[0], float(sol.evaluation.violation[0])
         if cv0 == 0 and np.array_equal(sol.intervals, h0):
-            # With obstacles, no step was accepted: shown optimal if Ipopt's last solve ended
-            # inside the trust region, else only not improved.
+            # With obstacles, no step was accepted: stationary for the round's working sets if
+            # Ipopt's last solve ended inside the trust region, else only not improved.
             better = False
             if sol.outcome is SolveOutcome.CONVERGED:
-                reason, why = RefineReason.ALREADY_OPTIMAL, "no descent direction from it"
+                reason = RefineReason.ALREADY_OPTIMAL
+                why = "no descent direction from it for the round's working sets"
             else:
                 reason, why = RefineReason.NO_BETTER_STEP, "no better step was found"
         elif cv0 == 0:
