@@ -132,9 +132,7 @@ class ExchangeLoop:
         assert problem.collision is not None  # only called with obstacles
         target = problem.margin + _CLEARANCE_BACKOFF * problem.collision.resolution
         current, best = start, problem.evaluate(start[None])
-        built = problem.build(current[None])
-        limits = self._limit_set(built)
-        distances = self._distance_set(built, target, None)
+        built, limits, distances = self._working_sets(current, target, None)
         radius, hold, status, iterations = _TRUST_START, 1.0, "", 0
         for round_ in range(1, self.config.max_rounds + 1):
             feasible = bool(best.violation[0] == 0)
@@ -163,22 +161,18 @@ class ExchangeLoop:
             inside &= bool(np.all((raw < high - 1e-9 * current) | (high == problem.upper)))
             if not feasible:
                 current, best = candidate, found
-                built = problem.build(current[None])
-                limits = self._limit_set(built)
                 if found.violation[0] > 0 and not solved:
                     message = f"Ipopt failed ({status}) in round {round_}"
                     outcome = SolveOutcome.SOLVER_FAILED
                     return Solution(current, best, outcome, status, iterations, round_, message)
                 target = self._raised(target, found)
-                distances = self._distance_set(built, target, distances)
+                built, limits, distances = self._working_sets(current, target, distances)
                 continue
             if _better(found, best, minimise, budget):
                 current, best, hold = candidate, found, 1.0
                 radius = min(_TRUST_MAX, radius * _GROW)
-                built = problem.build(current[None])
-                limits = self._limit_set(built)
-                distances = self._distance_set(built, target, distances)
-                if best.violation[0] == 0 and inside and solved:
+                built, limits, distances = self._working_sets(current, target, distances)
+                if inside and solved:
                     message = f"Ipopt: {status}; {round_} rounds"
                     outcome = SolveOutcome.CONVERGED
                     return Solution(current, best, outcome, status, iterations, round_, message)
@@ -208,6 +202,14 @@ class ExchangeLoop:
             else f"the exact check still fails after {round_} rounds (cv = {best.violation[0]:.3g})"
         )
         return Solution(current, best, outcome, status, iterations, round_, message)
+
+    def _working_sets(
+        self, h: np.ndarray, target: float, previous: DistanceSet | None
+    ) -> tuple[Construction, LimitSet, DistanceSet | None]:
+        """The spline of the iterate ``h``, its limit working set and its distance working set
+        (with the points of ``previous``)."""
+        built = self.problem.build(h[None])
+        return built, self._limit_set(built), self._distance_set(built, target, previous)
 
     def _raised(self, target: float, found: Evaluation) -> float:
         """The distance target after a step whose exact check is ``found``: where the step
