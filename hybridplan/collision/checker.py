@@ -115,15 +115,11 @@ class CollisionChecker:
                 f"unbounded amount (lever arm {self.lever_arms[j]:.3g} m): give its prismatic "
                 "successors finite position limits"
             )
-        # Self-collision: boxes that are not neighbours along the chain (neighbours touch by
-        # construction at their joint). Both boxes move, so their distance changes at most twice
-        # as fast as a link-obstacle distance; the search works on half of it, which obeys the
-        # same certificate.
-        self.self_pairs = (
-            [(a, b) for a in range(len(self.links)) for b in range(a + 2, len(self.links))]
-            if self_collision
-            else []
-        )
+        # Self-collision: boxes that are not neighbours along the chain, nor a pair the robot
+        # disables (an SRDF's). Both boxes move, so their distance changes at most twice as fast
+        # as a link-obstacle distance; the search works on half of it, which obeys the same
+        # certificate.
+        self.self_pairs = self_collision_pairs(robot) if self_collision else []
         self._bounds = PairBounds(self.links, self.parts, self.self_pairs)
         self._narrow = NarrowPhase(self.links, self.parts, self.self_pairs)
 
@@ -191,15 +187,22 @@ class CollisionChecker:
         return Distances(distance, link, obstacle, *points)
 
     def self_distances(self, Q: object) -> np.ndarray:
-        """Smallest distance between non-neighbouring link boxes, ``(k,)`` m (``inf`` when
-        self-collision checking is off)."""
+        """Smallest distance between the link boxes of :attr:`self_pairs`, ``(k,)`` m (``inf``
+        when self-collision checking is off)."""
+        return self.self_pair_distances(Q).min(axis=1, initial=np.inf)
+
+    def self_pair_distances(self, Q: object) -> np.ndarray:
+        """Distance between the link boxes of each of :attr:`self_pairs`, ``(k, len(self_pairs))``
+        m."""
         Q = np.asarray(Q, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self.robot.dof:
             raise InvalidInput(f"Q must have shape (k, {self.robot.dof}) but has shape {Q.shape}")
         if not self.self_pairs or Q.shape[0] == 0:
-            return np.full(Q.shape[0], np.inf)
-        value, _ = self.pair_distances(self.link_frames(Q), np.full(Q.shape[0], np.inf))
-        return 2.0 * value[:, len(self.links) * len(self.parts) :].min(axis=1)
+            return np.zeros((Q.shape[0], len(self.self_pairs)))
+        value, _ = self.pair_distances(
+            self.link_frames(Q), np.full(Q.shape[0], np.inf), closest_only=False
+        )
+        return 2.0 * value[:, len(self.links) * len(self.parts) :]
 
     def pair(self, q: object, link: int, part: int) -> PairDistance:
         """Signed distance between link box ``link`` and obstacle part ``part`` at ``q (dof,)``,
@@ -266,3 +269,21 @@ class CollisionChecker:
         """Every link-obstacle pair's distance along one trajectory:
         :func:`.certificate.pair_profiles`."""
         return certificate.pair_profiles(self, coeffs, spacing, cap)
+
+
+def self_collision_pairs(robot: Robot) -> list[tuple[int, int]]:
+    """The index pairs ``(a, b)``, ``a < b``, of the robot's link boxes the self-collision
+    check measures: boxes at least two carrying joints apart along the chain (counting only
+    joints that carry a box: boxes on the same joint are one rigid body, and boxes on
+    consecutive ones touch at their joint by construction), and not a pair of links in
+    :attr:`Robot.disabled_pairs`."""
+    links = robot.links
+    carriers = sorted({box.joint for box in links})
+    rank = [carriers.index(box.joint) for box in links]
+    return [
+        (a, b)
+        for a in range(len(links))
+        for b in range(a + 1, len(links))
+        if abs(rank[b] - rank[a]) >= 2
+        and frozenset((links[a].link, links[b].link)) not in robot.disabled_pairs
+    ]

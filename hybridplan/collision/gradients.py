@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from .checker import CollisionChecker
-from .kinematics import frames_and_joints, joint_kinds
+from .kinematics import frames_and_joints
 
 
 def pair_distance_gradient(
@@ -48,10 +48,11 @@ def pair_distance_gradients(
     frames, (rots, origins) = frames_and_joints(checker.robot, checker.links, Q)
     distance, point, normal = checker.pair_batch(Q, pairs, frames)
     carrier = np.array([checker.links[link].joint for link, _ in pairs])
-    kinds = joint_kinds(checker.robot)
+    kinds = checker.robot.joints
     joints = np.arange(len(kinds))
-    # (K, dof, 3): every joint's axis, column `axis` of its rotation.
-    w = np.swapaxes(rots, -1, -2)[:, joints, [axis for _, axis in kinds]]
+    # (K, dof, 3): every joint's axis in the world (a column of its rotation for x, y or z).
+    axes = np.stack([joint.axis for joint in kinds])
+    w = np.einsum("kjab,jb->kja", rots, axes)
     arm = point[:, None, :] - origins  # (K, dof, 3)
     # w x arm for all joints at once (np.cross costs more in its axis shuffling than the sum).
     rate = np.stack(
@@ -62,7 +63,7 @@ def pair_distance_gradients(
         ],
         axis=-1,
     )
-    prismatic = np.array([kind == "P" for kind, _ in kinds])
+    prismatic = np.array([joint.kind == "P" for joint in kinds])
     rate[:, prismatic] = w[:, prismatic]
     along = -np.einsum("ki,kji->kj", normal, rate)
     gradients[:] = np.where(carrier[:, None] >= joints[None, :], along, 0.0)

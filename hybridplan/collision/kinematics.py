@@ -12,27 +12,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
+from ..robot.joints import JointAxis, rotation_about
 
-_AXES = {"X": 0, "Y": 1, "Z": 2}
 
-
-def joint_kinds(robot: Robot) -> list[tuple[str, int]]:
-    """``("R" | "P", axis)`` per joint; only axis-aligned 1-DoF joints are vectorised."""
-    kinds = []
-    for jid in range(1, robot.model.njoints):
-        name = robot.model.joints[jid].shortname()  # e.g. JointModelRZ, JointModelPX
-        kind, axis = name[-2], name[-1]
-        if not name.startswith("JointModel") or kind not in "RP" or axis not in _AXES:
-            raise InvalidInput(
-                f"robot {robot.name}: joint {robot.joint_names[jid - 1]!r} is a {name}; the "
-                "collision checker supports revolute and prismatic joints about x, y or z"
-            )
-        if robot.model.parents[jid] != jid - 1:
-            raise InvalidInput(f"robot {robot.name}: only serial chains are supported")
-        kinds.append((kind, _AXES[axis]))
-    return kinds
+def _world_axis(R: np.ndarray, joint: JointAxis) -> np.ndarray:
+    """The joint's axis in the world ``(3, k)``, given its frame's rotations ``R (3, 3, k)``."""
+    if joint.aligned is not None:
+        return R[:, joint.aligned]
+    return _apply(R, joint.axis)
 
 
 def _right_multiply(R: np.ndarray, M: np.ndarray) -> np.ndarray:
@@ -79,13 +67,16 @@ def _joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     origins = np.empty((robot.dof, 3, k))
     R = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, k))
     p = np.zeros((3, k))
-    for j, (kind, axis) in enumerate(joint_kinds(robot)):
+    for j, joint in enumerate(robot.joints):
         placement = robot.model.jointPlacements[j + 1]
         p = p + _apply(R, placement.translation)
         R = _right_multiply(R, placement.rotation)
         q = Q[:, j]
-        if kind == "R":
+        if joint.kind == "P":
+            p = p + _world_axis(R, joint) * q
+        elif joint.aligned is not None:
             # Rotation about local axis e: the two other columns turn into each other.
+            axis = joint.aligned
             a, b = [(1, 2), (2, 0), (0, 1)][axis]
             c, s = np.cos(q), np.sin(q)
             turned = np.empty_like(R)
@@ -94,7 +85,7 @@ def _joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             turned[:, b] = c * R[:, b] - s * R[:, a]
             R = turned
         else:
-            p = p + R[:, axis] * q
+            R = np.einsum("abk,bck->ack", R, rotation_about(joint.axis, q))
         rots[j] = R
         origins[j] = p
     return rots, origins
@@ -151,18 +142,18 @@ def link_lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
     for prismatic joints, whose motion moves every carried point at the joint's own speed)."""
     poses = joint_poses(robot, np.zeros((1, robot.dof)))[0]
     origins = poses[:, :3, 3]
-    kinds = joint_kinds(robot)
+    kinds = [joint.kind for joint in robot.joints]
     # Distances between consecutive joint origins are constant along a chain of revolute joints
     # (a prismatic joint changes them: its stroke is bounded by the position limits).
     step = np.linalg.norm(np.diff(origins, axis=0), axis=1)
-    for j, (kind, _) in enumerate(kinds[1:], start=1):
+    for j, kind in enumerate(kinds[1:], start=1):
         if kind == "P":
             stroke = np.max(np.abs(robot.position_limits[j]))
             step[j - 1] += stroke
     out = np.zeros((len(links), robot.dof))
     for i, box in enumerate(links):
         for j in range(box.joint + 1):
-            if kinds[j][0] == "P":
+            if kinds[j] == "P":
                 out[i, j] = 1.0
                 continue
             reach = step[j : box.joint].sum() + np.linalg.norm(box.placement[:3, 3])
@@ -193,10 +184,10 @@ def axis_distances(
     R, p = _box_frames(rots, origins, links)
     out = np.empty((Q.shape[0], len(links), robot.dof))
     out[:] = arms
-    for j, (kind, axis) in enumerate(joint_kinds(robot)):
-        if kind != "R":
+    for j, joint in enumerate(robot.joints):
+        if joint.kind != "R":
             continue
-        direction, origin = rots[j][:, axis], origins[j]  # (3, k) each
+        direction, origin = _world_axis(rots[j], joint), origins[j]  # (3, k) each
         for i, box in enumerate(links):
             if box.joint < j:
                 continue

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import stat
 import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass, fields
 from os import PathLike
 from pathlib import Path
@@ -26,7 +25,9 @@ import pinocchio as pin
 
 from ..collision.shapes import Box, Capsule, Cylinder, Sphere
 from ..config import Limits, PlannerConfig, RefineConfig, ShapeConfig, SwarmConfig
-from ..robot import LinkBox, Robot, puma560, ur5, urdf_link_boxes
+from ..robot import ARMS, LinkBox, Robot, example_robot, puma560, urdf_link_boxes
+from ..robot.catalogue import arm_files
+from ..robot.locking import joint_types
 from .reader import KeyReader, ScenarioError, describe
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario"]
@@ -35,7 +36,6 @@ UNITS = ("deg", "rad")
 # The most a scenario file may hold: a dense path of 100,000 six-joint via-points fits.
 MAX_SCENARIO_BYTES = 16 * 2**20
 # Built-in models, each carrying the boxes enclosing its moving links.
-MODELS = {"puma560": puma560, "ur5": ur5}
 REFINE_MODES = ("none", "selected", "all")
 _SECTIONS = ("scenario", "robot", "via", "limits", "planner", "obstacles", "links")
 _REQUIRED_SECTIONS = ("scenario", "robot", "via", "limits")
@@ -165,7 +165,7 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
     units = r.choice("scenario.units", head["units"], UNITS)
     default_name = source.stem if source is not None else "scenario"
     name = r.string("scenario.name", head.get("name", default_name))
-    robot, with_urdf_links = _robot(r, top["robot"])
+    robot = _robot(r, top["robot"], units)
     # deg -> rad for revolute joints only: a prismatic joint's positions are metres in any file.
     scale = np.where(robot.prismatic | (units != "deg"), 1.0, math.pi / 180)
     limits = _limits(r, top["limits"], robot, scale)
@@ -174,13 +174,12 @@ def parse_scenario(data: dict, source: Path | None = None) -> Scenario:
     obstacles = _obstacles(r, top.get("obstacles", []))
     if "links" in top:
         robot = robot.with_links(_links(r, top["links"], robot))
-    elif with_urdf_links is not None and obstacles:
-        robot = with_urdf_links()  # a URDF's meshes are read only when obstacles need them
     if obstacles and not robot.links:
         raise r.error(
             "links",
-            f"the robot {robot.name!r} has no default link boxes; obstacles need [[links]] "
-            "(name, joint, half_extents, placement_xyz, placement_rpy) or robot.collision = true",
+            f"the robot {robot.name!r} carries no link boxes (robot.collision = false, or its "
+            "URDF has no collision element on a moving link); obstacles need [[links]] (name, "
+            "joint, half_extents, placement_xyz, placement_rpy) or collision elements",
         )
     return Scenario(
         name=name,
@@ -204,18 +203,26 @@ def rpy_matrix(rpy: object) -> np.ndarray:
 # --------------------------------------------------------------------------- sections
 
 
-def _robot(r: KeyReader, value: object) -> tuple[Robot, Callable[[], Robot] | None]:
-    """The robot, and how to give it the link boxes of its URDF's collision elements (``None``
-    when it already carries its boxes, or ``collision = false`` says it has none)."""
-    t = r.table("robot", value, ("model", "urdf", "package_dirs", "name", "collision"))
+def _robot(r: KeyReader, value: object, units: str) -> Robot:
+    """The robot, loaded whole (its URDF's meshes too) so that a missing file or mesh is
+    reported when the scenario is read."""
+    keys = ("model", "urdf", "package_dirs", "name", "collision", "lock", "srdf")
+    t = r.table("robot", value, keys)
     if ("model" in t) == ("urdf" in t):
         raise r.error("robot", "expected exactly one of 'model' or 'urdf'")
     if "model" in t:
-        for k in ("package_dirs", "name", "collision"):
+        for k in ("package_dirs", "name", "collision", "srdf"):
             if k in t:
                 raise r.error(f"robot.{k}", "only allowed with 'urdf'")
-        make = MODELS[r.choice("robot.model", t["model"], tuple(MODELS))]
-        return r.build("robot.model", make), None
+        choices = ("puma560", *ARMS)
+        model = r.choice("robot.model", t["model"], choices)
+        if model == "puma560":
+            if "lock" in t:
+                raise r.error("robot.lock", "the puma560 has no joints to lock")
+            return r.build("robot.model", puma560)
+        urdf = r.build("robot.model", arm_files, model)[0]
+        lock = _lock(r, t.get("lock", {}), urdf, units)
+        return r.build("robot.model", example_robot, model, lock)
     urdf = r.path("robot.urdf", t["urdf"])
     if not urdf.is_file():
         raise r.error("robot.urdf", f"file not found: {urdf}")
@@ -224,15 +231,34 @@ def _robot(r: KeyReader, value: object) -> tuple[Robot, Callable[[], Robot] | No
         raise r.error("robot.package_dirs", f"expected an array, found {describe(dirs)}")
     packages = [r.path(f"robot.package_dirs[{i}]", d) for i, d in enumerate(dirs)]
     name = r.string("robot.name", t["name"]) if "name" in t else None
-    robot = r.build("robot.urdf", Robot.from_urdf, urdf, packages, name)
+    srdf = r.path("robot.srdf", t["srdf"]) if "srdf" in t else None
+    if srdf is not None and not srdf.is_file():
+        raise r.error("robot.srdf", f"file not found: {srdf}")
+    lock = _lock(r, t.get("lock", {}), urdf, units)
+    robot = r.build("robot.urdf", Robot.from_urdf, urdf, packages, name, lock=lock, srdf=srdf)
     collision = t.get("collision", True)
     if not isinstance(collision, bool):
         raise r.error("robot.collision", f"expected true or false, found {describe(collision)}")
     if not collision:
-        return robot, None
-    return robot, lambda: robot.with_links(
-        r.build("robot.urdf", urdf_link_boxes, robot, urdf, packages)
-    )
+        return robot
+    return robot.with_links(r.build("robot.urdf", urdf_link_boxes, robot, urdf, packages, False))
+
+
+def _lock(r: KeyReader, value: object, urdf: Path, units: str) -> dict[str, float]:
+    """``robot.lock``: joint name -> value, in the scenario's units for revolute and continuous
+    joints and in metres for prismatic ones; returned in SI."""
+    if not isinstance(value, dict):
+        raise r.error("robot.lock", f"expected a table of joint = value, found {describe(value)}")
+    types = r.build("robot.urdf", joint_types, urdf)
+    out = {}
+    for name, number in value.items():
+        if name not in types:
+            raise r.error(
+                f"robot.lock.{name}", f"the URDF has no such joint; its joints: {list(types)}"
+            )
+        angle = types[name] in ("revolute", "continuous") and units == "deg"
+        out[name] = r.number(f"robot.lock.{name}", number) * (math.pi / 180 if angle else 1.0)
+    return out
 
 
 def _limits(r: KeyReader, value: object, robot: Robot, scale: np.ndarray) -> Limits:

@@ -197,12 +197,20 @@ class TrajectoryProblem:
                 f"{self.collision.links[int(found.link[k])].name!r} at the {which} configuration "
                 f"via[{k}] (margin {self.margin} m): no trajectory through it can avoid it"
             )
-        close = np.flatnonzero(self.collision.self_distances(self.via) <= 2.0 * self.margin)
+        checker = self.collision
+        apart = checker.self_pair_distances(self.via)  # (n, pairs)
+        close = np.flatnonzero(apart.min(axis=1, initial=np.inf) <= 2.0 * self.margin)
         if close.size:
             k = int(close[0])
+            a, b = checker.self_pairs[int(np.argmin(apart[k]))]
+            first, second = checker.links[a], checker.links[b]
             raise InvalidInput(
-                f"via[{k}] puts two non-neighbouring link boxes within twice the margin of each "
-                "other (self-collision): no trajectory through it can avoid it"
+                f"via[{k}] puts link boxes {first.name!r} (link {first.link!r}) and "
+                f"{second.name!r} (link {second.link!r}) {apart[k].min():.4g} m apart, within "
+                f"twice the margin ({2.0 * self.margin:g} m; self-collision): no trajectory "
+                "through it can avoid it. The boxes enclose their links, so links that nearly "
+                "touch can overlap as boxes: if this pair cannot collide, disable it with the "
+                "robot's SRDF (Robot.from_urdf(..., srdf=...), or robot.srdf in a scenario)"
             )
 
     @property

@@ -40,12 +40,16 @@ class LinkBox:
         Half edge lengths along the box axes, metres, each > 0.
     placement : array_like, shape (4, 4)
         Pose of the box centre and axes in the joint frame, metres.
+    link : str, optional
+        The robot link the box encloses (a URDF link name; an SRDF's disabled pairs name
+        them); by default ``name``.
     """
 
     name: str
     joint: int
     half_extents: np.ndarray
     placement: np.ndarray = field(default_factory=lambda: np.eye(4))
+    link: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -63,6 +67,9 @@ class LinkBox:
         object.__setattr__(self, "half_extents", half)
         placement = as_transform(f"LinkBox {self.name!r} placement", self.placement)
         object.__setattr__(self, "placement", placement)
+        if not isinstance(self.link, str):
+            raise InvalidInput(f"LinkBox {self.name!r}: link must be a string, got {self.link!r}")
+        object.__setattr__(self, "link", self.link or self.name)
 
     @property
     def bounding_radius(self) -> float:

@@ -1,7 +1,8 @@
 """The robot interface the planner uses: a thin wrapper of a :class:`pinocchio.Model`.
 
-Only serial chains of 1-DoF joints (revolute or prismatic) are supported, so a configuration is
-a plain vector ``q`` of shape ``(dof,)`` in radians (metres for prismatic joints). A robot
+Only serial chains of 1-DoF joints (revolute, continuous or prismatic, about any axis:
+:mod:`.joints`) are supported, so a configuration is a plain vector ``q`` of shape ``(dof,)`` in
+radians (metres for prismatic joints; a continuous joint's angle, not its cosine and sine). A robot
 carries the boxes enclosing its moving links (:attr:`Robot.links`), the geometry the collision
 checker measures distances from.
 """
@@ -9,7 +10,7 @@ checker measures distances from.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from os import PathLike
 
 import numpy as np
@@ -18,6 +19,7 @@ import pinocchio as pin
 from .._validation import as_float_array
 from ..errors import InvalidInput
 from ._native import native_stderr, quoted
+from .joints import JointAxis, joint_axes, to_pinocchio
 from .links import LinkBox
 
 __all__ = ["Robot"]
@@ -31,7 +33,7 @@ class Robot:
     Parameters
     ----------
     model : pinocchio.Model
-        Kinematic model made only of 1-DoF joints (``nq == nv`` and every joint has ``nq == 1``).
+        Serial chain of revolute, continuous and prismatic joints (:func:`.joints.joint_axes`).
         The wrapper keeps its own copy, so later changes to ``model`` do not affect the robot.
     name : str
         Human-readable name, used in error messages.
@@ -42,6 +44,9 @@ class Robot:
     links : sequence of LinkBox, optional
         The boxes enclosing the moving links (:attr:`links`); none by default, which is enough
         without obstacles.
+    disabled_pairs : iterable of pairs of str, optional
+        Link pairs the self-collision check leaves out (:attr:`disabled_pairs`; an SRDF's
+        ``disable_collisions``), by their :attr:`LinkBox.link` names.
 
     Raises
     ------
@@ -56,6 +61,7 @@ class Robot:
         name: str,
         link_frames: tuple[str, ...] | None = None,
         links: Sequence[LinkBox] = (),
+        disabled_pairs: Iterable[Collection[str]] = (),
     ):
         if not isinstance(model, pin.Model):
             raise InvalidInput(f"model must be a pinocchio.Model, got {type(model).__name__}")
@@ -66,19 +72,7 @@ class Robot:
                 f"robot {name}: the model has no joints (a trajectory needs at least one moving "
                 "joint)"
             )
-        if model.nq != model.nv:
-            raise InvalidInput(
-                f"robot {name}: only revolute/prismatic 1-DoF joints are supported, so nq must "
-                f"equal nv, but the model has nq={model.nq} and nv={model.nv} (continuous, "
-                "spherical, planar or free-flyer joints are not supported)"
-            )
-        for jid in range(1, model.njoints):
-            joint = model.joints[jid]
-            if joint.nq != 1:
-                raise InvalidInput(
-                    f"robot {name}: only 1-DoF joints are supported, but joint "
-                    f"{model.names[jid]!r} ({joint.shortname()}) has {joint.nq} coordinates"
-                )
+        self._joints = joint_axes(model, name)
         self._model = pin.Model(model)
         self._name = name
         self._joint_names = tuple(str(n) for n in self._model.names[1:])
@@ -95,8 +89,12 @@ class Robot:
         # Created after _default_frames, which may add joint frames to the model copy.
         self._data = self._model.createData()
         self._links = self._checked_links(links)
-        lower = np.array(self._model.lowerPositionLimit, dtype=float)
-        upper = np.array(self._model.upperPositionLimit, dtype=float)
+        self._disabled = _pairs(name, disabled_pairs)
+        # A continuous joint's angle is unbounded (Pinocchio's limits there bound cos and sin).
+        index = [joint.index_q for joint in self._joints]
+        continuous = np.array([joint.continuous for joint in self._joints])
+        lower = np.where(continuous, -np.inf, self._model.lowerPositionLimit[index])
+        upper = np.where(continuous, np.inf, self._model.upperPositionLimit[index])
         if np.any(lower > upper):
             j = int(np.argmax(lower > upper))
             raise InvalidInput(
@@ -151,10 +149,12 @@ class Robot:
     def from_urdf(
         cls,
         path: str | PathLike[str],
-        package_dirs: Sequence[str | PathLike[str]] = (),
+        package_dirs: Sequence[str | PathLike[str]] | None = None,
         name: str | None = None,
         link_frames: tuple[str, ...] | None = None,
         collision: bool = False,
+        lock: Mapping[str, float] | None = None,
+        srdf: str | PathLike[str] | None = None,
     ) -> Robot:
         """Build the robot of a URDF file.
 
@@ -162,8 +162,10 @@ class Robot:
         ----------
         path : path-like
             URDF file.
-        package_dirs : sequence of path-like
-            Directories searched for ``package://`` URIs (collision meshes use them).
+        package_dirs : sequence of path-like, optional
+            Directories searched for ``package://`` URIs (collision meshes use them): each
+            holds the packages' folders (for ``package://example-robot-data/robots/...``, the
+            folder that holds ``example-robot-data``).
         name : str, optional
             Defaults to the robot name declared in the URDF.
         link_frames : tuple of str, optional
@@ -172,6 +174,14 @@ class Robot:
             Also enclose every collision element on a moving link in a box
             (:func:`hybridplan.robot.urdf.urdf_link_boxes`) and carry them as :attr:`links`;
             by default the robot is kinematic only (enough without obstacles).
+        lock : mapping of str to float, optional
+            Joints fixed at a value (rad, or m for prismatic joints), such as a gripper's
+            fingers: they leave the configuration, and their links ride on the joint before
+            them. A ``<mimic>`` joint follows the joint it mimics when that one is locked
+            (:mod:`.locking`).
+        srdf : path-like, optional
+            An SRDF whose ``disable_collisions`` pairs the self-collision check leaves out
+            (:attr:`disabled_pairs`).
         """
         if not isinstance(collision, bool):
             raise InvalidInput(f"collision must be True or False, got {collision!r}")
@@ -186,12 +196,27 @@ class Robot:
             raise InvalidInput(
                 f"could not load URDF {str(path)!r}: {reason}{quoted(said, 'urdfdom')}"
             ) from None
-        robot = cls(model, name if name is not None else (model.name or "robot"), link_frames)
+        from .locking import locked_model, mimic_joints
+
+        where = f"URDF {str(path)!r}"
+        model = locked_model(model, {} if lock is None else lock, mimic_joints(path), where)
+        label = name if name is not None else (model.name or "robot")
+        disabled: frozenset[frozenset[str]] = frozenset()
+        if srdf is not None:
+            from .srdf import disabled_pairs
+
+            bodies = [str(f.name) for f in model.frames if f.type == pin.FrameType.BODY]
+            disabled = disabled_pairs(srdf, bodies)
+        try:
+            robot = cls(model, label, link_frames, disabled_pairs=disabled)
+        except InvalidInput as exc:
+            raise InvalidInput(f"{where}: {exc}") from None
         if not collision:
             return robot
         from .urdf import urdf_link_boxes
 
-        return robot.with_links(urdf_link_boxes(robot, path, package_dirs))
+        dirs = () if package_dirs is None else package_dirs
+        return robot.with_links(urdf_link_boxes(robot, path, dirs))
 
     @property
     def model(self) -> pin.Model:
@@ -208,9 +233,15 @@ class Robot:
         return self._links
 
     @property
+    def disabled_pairs(self) -> frozenset[frozenset[str]]:
+        """Link pairs ``{link1, link2}`` (:attr:`LinkBox.link` names) the self-collision check
+        leaves out, besides neighbours along the chain (an SRDF's ``disable_collisions``)."""
+        return self._disabled
+
+    @property
     def dof(self) -> int:
-        """Number of joints, ``model.nq``."""
-        return int(self._model.nq)
+        """Number of joints, ``model.nv`` (a continuous joint counts once)."""
+        return int(self._model.nv)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -226,7 +257,12 @@ class Robot:
     def prismatic(self) -> np.ndarray:
         """``(dof,)`` bools: which joints are prismatic (their positions are metres, not
         radians)."""
-        return np.array([j.shortname().startswith("JointModelP") for j in self._model.joints[1:]])
+        return np.array([joint.kind == "P" for joint in self._joints])
+
+    @property
+    def joints(self) -> tuple[JointAxis, ...]:
+        """Each joint's kind and axis in its own frame (:class:`.joints.JointAxis`)."""
+        return self._joints
 
     @property
     def position_limits(self) -> np.ndarray:
@@ -311,7 +347,14 @@ class Robot:
             out[k] = self._fk(q)
         return out
 
+    def pinocchio_configuration(self, q: object) -> np.ndarray:
+        """Pinocchio's configuration vector ``(model.nq,)`` of ``q`` ``(dof,)`` (a continuous
+        joint's angle as its cosine and sine)."""
+        q = self._as_configurations("q", q, batch=False)
+        return to_pinocchio(self._joints, self._model.nq, q)
+
     def _fk(self, q: np.ndarray) -> np.ndarray:
+        q = to_pinocchio(self._joints, self._model.nq, q)
         pin.framesForwardKinematics(self._model, self._data, q)
         return np.stack([self._data.oMf[f].homogeneous for f in self._frame_ids])
 
@@ -328,7 +371,9 @@ class Robot:
             raise InvalidInput(f"joint must be in 0..{self.dof - 1}, got {joint}")
         p = as_float_array("point", point, (3,))
         jid = joint + 1
-        pin.computeJointJacobians(self._model, self._data, q)
+        pin.computeJointJacobians(
+            self._model, self._data, to_pinocchio(self._joints, self._model.nq, q)
+        )
         J = pin.getJointJacobian(
             self._model, self._data, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
@@ -339,3 +384,16 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot(name={self._name!r}, dof={self.dof})"
+
+
+def _pairs(robot: str, pairs: Iterable[object]) -> frozenset[frozenset[str]]:
+    """``pairs`` (link name pairs) as a set of two-name sets, or :class:`InvalidInput`."""
+    out = set()
+    for pair in pairs:
+        items = tuple(pair) if isinstance(pair, tuple | list | frozenset | set) else ()
+        if len(items) != 2 or not all(isinstance(n, str) and n for n in items):
+            raise InvalidInput(
+                f"robot {robot}: disabled_pairs holds pairs of two link names, got {pair!r}"
+            )
+        out.add(frozenset(items))
+    return frozenset(out)

@@ -1,4 +1,4 @@
-"""URDF robots: link boxes from the collision elements, and the UR5 of ``example-robot-data``.
+"""URDF robots: link boxes from the collision elements.
 
 The collision checker encloses every moving link in rectangular prisms (paper eq. 13; its
 certificate needs boxes). Here each collision element of a URDF (a mesh, box, cylinder, sphere
@@ -11,11 +11,8 @@ world (a base link) never move and are left out, as the PUMA560's pedestal is.
 
 from __future__ import annotations
 
-import importlib.metadata
 from collections.abc import Sequence
 from os import PathLike
-from pathlib import Path
-from typing import cast
 
 import coal
 import numpy as np
@@ -25,8 +22,6 @@ from ..errors import InvalidInput
 from ._native import native_stderr, quoted
 from .links import LinkBox
 from .model import Robot
-
-_UR5 = "example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
 
 
 def _element_points(geometry: object, scale: np.ndarray) -> np.ndarray:
@@ -75,12 +70,16 @@ def enclosing_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def urdf_link_boxes(
-    robot: Robot, path: str | PathLike[str], package_dirs: Sequence[str | PathLike[str]] = ()
+    robot: Robot,
+    path: str | PathLike[str],
+    package_dirs: Sequence[str | PathLike[str]] = (),
+    required: bool = True,
 ) -> tuple[LinkBox, ...]:
     """One :class:`LinkBox` per collision element of the URDF ``path`` that moves with a joint.
 
-    ``robot`` must be the URDF's own kinematic model (:meth:`Robot.from_urdf`);
-    ``package_dirs`` resolve ``package://`` mesh URIs.
+    ``robot`` must be the URDF's own kinematic model (:meth:`Robot.from_urdf`, with the same
+    locked joints); ``package_dirs`` resolve ``package://`` mesh URIs. A URDF without a
+    collision element on a moving link is refused, or gives ``()`` when not ``required``.
     """
     error: Exception | None = None
     with native_stderr() as said:
@@ -109,27 +108,8 @@ def urdf_link_boxes(
         placement = element.placement.homogeneous
         in_joint = points @ placement[:3, :3].T + placement[:3, 3]
         half, pose = enclosing_box(in_joint)
-        boxes.append(LinkBox(str(element.name), joint, half, pose))
-    if not boxes:
+        link = str(robot.model.frames[element.parentFrame].name)
+        boxes.append(LinkBox(str(element.name), joint, half, pose, link))
+    if not boxes and required:
         raise InvalidInput(f"{str(path)!r} has no collision element on a moving link")
     return tuple(boxes)
-
-
-def _example_robot_data() -> Path:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        raise InvalidInput(
-            "the UR5 model comes from the 'example-robot-data' package: "
-            "pip install 'hybridplan[robots]' (or example-robot-data)"
-        ) from None
-    # An installed distribution locates files as pathlib paths; typeshed only promises the
-    # SimplePath protocol (which os.PathLike is not).
-    return Path(cast(PathLike[str], dist.locate_file("cmeel.prefix/share")))
-
-
-def ur5() -> Robot:
-    """Universal Robots' UR5 from ``example-robot-data`` (URDF and collision meshes), carrying
-    the boxes enclosing its moving links' collision meshes."""
-    share = _example_robot_data()
-    return Robot.from_urdf(share / _UR5, [share], name="ur5", collision=True)

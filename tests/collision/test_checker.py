@@ -22,6 +22,7 @@ from hybridplan import collision as col
 from hybridplan import paper
 from hybridplan.collision import certificate, kinematics
 from hybridplan.collision import shapes as g
+from hybridplan.collision.gradients import pair_distance_gradients
 from hybridplan.errors import InvalidInput
 from hybridplan.robot import LinkBox, puma560_link_boxes
 from hybridplan.trajectory.spline import build_batch
@@ -116,11 +117,64 @@ def toy_robot(rng: np.random.Generator) -> hp.Robot:
     return hp.Robot(model, "toy")
 
 
-def toy_links(rng: np.random.Generator) -> tuple[LinkBox, ...]:
+def tilted_robot(rng: np.random.Generator) -> hp.Robot:
+    """A URDF chain of the joints that are not about x, y or z: a revolute and a prismatic joint
+    about random unit axes, a continuous joint (cos/sin in Pinocchio) about y, a prismatic one
+    along -y (the Panda's second finger) and a continuous one about a random axis."""
+    joints = [
+        ("tilted", "revolute", unit(rng), '<limit lower="-3" upper="3" effort="1" velocity="1"/>'),
+        (
+            "slanted",
+            "prismatic",
+            unit(rng),
+            '<limit lower="-0.2" upper="0.3" effort="1" velocity="1"/>',
+        ),
+        ("wheel", "continuous", np.array([0.0, 1.0, 0.0]), ""),
+        (
+            "finger",
+            "prismatic",
+            np.array([0.0, -1.0, 0.0]),
+            '<limit lower="0" upper="0.04" effort="1" velocity="1"/>',
+        ),
+        ("spinner", "continuous", unit(rng), ""),
+    ]
+    parts = ['<robot name="tilted"><link name="l0"/>']
+    for i, (name, kind, axis, limit) in enumerate(joints, start=1):
+        xyz = " ".join(f"{v:.17g}" for v in rng.uniform(-0.3, 0.3, 3))
+        rpy = " ".join(f"{v:.17g}" for v in rng.uniform(-np.pi, np.pi, 3))
+        direction = " ".join(f"{v:.17g}" for v in axis)
+        parts.append(
+            f'<link name="l{i}"/><joint name="{name}" type="{kind}"><parent link="l{i - 1}"/>'
+            f'<child link="l{i}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{direction}"/>'
+            f"{limit}</joint>"
+        )
+    parts.append("</robot>")
+    return hp.Robot(pin.buildModelFromXML("".join(parts)), "tilted")
+
+
+def unit(rng: np.random.Generator) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def toy_links(rng: np.random.Generator, dof: int = 3) -> tuple[LinkBox, ...]:
     return tuple(
         LinkBox(f"box{j}", j, rng.uniform(0.02, 0.1, 3), pose(rot(rng), rng.uniform(-0.2, 0.2, 3)))
-        for j in range(3)
+        for j in range(dof)
     )
+
+
+def chain(which: str, rng: np.random.Generator) -> tuple[hp.Robot, tuple[LinkBox, ...]]:
+    if which == "puma560":
+        return ROBOT, LINKS
+    robot = toy_robot(rng) if which == "toy" else tilted_robot(rng)
+    return robot, toy_links(rng, robot.dof)
+
+
+def sampled_limits(robot: hp.Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Position limits to draw configurations from (a continuous joint's are infinite)."""
+    low, high = np.clip(robot.position_limits, -3.0, 3.0).T
+    return low, high
 
 
 def dense_minimum(
@@ -184,14 +238,44 @@ def test_link_poses_are_the_boxes_on_their_joint_frames():
             np.testing.assert_allclose(poses[k, i], fk[box.joint] @ box.placement, atol=1e-12)
 
 
-def test_unsupported_joint_is_rejected():
+def test_joint_poses_match_pinocchio_on_unaligned_and_continuous_joints():
+    rng = np.random.default_rng(11)
+    robot = tilted_robot(rng)
+    assert robot.dof == 5 and robot.model.nq == 7  # two continuous joints: cos and sin each
+    assert [j.aligned for j in robot.joints] == [None, None, 1, None, None]
+    assert [j.continuous for j in robot.joints] == [False, False, True, False, True]
+    assert np.all(np.isinf(robot.position_limits[[2, 4]]))
+    # Angles beyond a turn: a continuous joint's angle is not wrapped.
+    Q = rng.uniform(-7.0, 7.0, (50, 5))
+    expected = robot.forward_kinematics_batch(Q)[:, : robot.dof]
+    np.testing.assert_allclose(kinematics.joint_poses(robot, Q), expected, rtol=0, atol=1e-12)
+    # Independently of Pinocchio's cos/sin handling: a turn of 2 pi about the wheel changes nothing.
+    turned = Q + 2.0 * np.pi * np.eye(5)[2]
+    np.testing.assert_allclose(kinematics.joint_poses(robot, turned), expected, atol=1e-12)
+
+
+def test_unsupported_joint_is_rejected_by_name():
     model = pin.Model()
-    axis = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
-    model.addJoint(0, pin.JointModelRevoluteUnaligned(axis), pin.SE3.Identity(), "tilted")
-    robot = hp.Robot(model, "tilted")
-    links = (LinkBox("b", 0, [0.1, 0.1, 0.1]),)
-    with pytest.raises(InvalidInput, match="revolute and prismatic joints about x, y or z"):
-        col.CollisionChecker(robot, [g.Sphere(0.1, [1.0, 0, 0])], links)
+    model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    with pytest.raises(InvalidInput, match=r"joint 'ball' is a JointModelSpherical.*lock"):
+        hp.Robot(model, "ball")
+
+
+def test_distance_gradients_match_central_differences_on_unaligned_joints():
+    rng = np.random.default_rng(12)
+    robot, links = chain("tilted", rng)
+    checker = col.CollisionChecker(robot, [g.Box([0.1, 0.2, 0.15], [0.4, 0.1, 0.2])], links)
+    low, high = sampled_limits(robot)
+    eps = 1e-6
+    for q in rng.uniform(low + 1e-3, high - 1e-3, (8, robot.dof)):
+        for link in range(len(links)):
+            distance, gradient = pair_distance_gradients(checker, q[None], [(link, 0)])
+            fd = [
+                (checker.pair(q + eps * e, link, 0).distance)
+                - checker.pair(q - eps * e, link, 0).distance
+                for e in np.eye(robot.dof)
+            ]
+            np.testing.assert_allclose(gradient[0], np.array(fd) / (2 * eps), atol=1e-6)
 
 
 # --- exact distances against a brute-force coal loop -------------------------------------------
@@ -262,14 +346,14 @@ def test_no_obstacles_is_free_space():
 # --- the speed bound behind the certificate ----------------------------------------------------
 
 
-@pytest.mark.parametrize("which", ["puma560", "toy"])
+@pytest.mark.parametrize("which", ["puma560", "toy", "tilted"])
 def test_lever_arms_bound_the_speed_of_every_box_corner(which):
     rng = np.random.default_rng(5)
-    robot, links = (ROBOT, LINKS) if which == "puma560" else (toy_robot(rng), toy_links(rng))
+    robot, links = chain(which, rng)
     R = kinematics.lever_arms(robot, links)
     assert R.shape == (robot.dof,) and np.all(np.isfinite(R)) and np.all(R > 0)
     eps = 1e-6
-    low, high = robot.position_limits.T
+    low, high = sampled_limits(robot)
     worst = 0.0
     for _ in range(60):
         # Away from the limits by eps so the central difference stays in the valid range.
@@ -290,15 +374,15 @@ def test_lever_arms_bound_the_speed_of_every_box_corner(which):
     assert worst > 0.3
 
 
-@pytest.mark.parametrize("which", ["puma560", "toy"])
+@pytest.mark.parametrize("which", ["puma560", "toy", "tilted"])
 def test_axis_distances_bound_each_box_corner_speed(which):
     # The lever arms of a configuration, per box: the speed of every corner of box l at q is at
     # most sum_j |qdot_j| A_lj(q), and A is never looser than the configuration-free arms.
     rng = np.random.default_rng(6)
-    robot, links = (ROBOT, LINKS) if which == "puma560" else (toy_robot(rng), toy_links(rng))
+    robot, links = chain(which, rng)
     arms = kinematics.link_lever_arms(robot, links)
     assert np.allclose(arms.max(axis=0), kinematics.lever_arms(robot, links))
-    low, high = robot.position_limits.T
+    low, high = sampled_limits(robot)
     Q = rng.uniform(low + 1e-3, high - 1e-3, (60, robot.dof))
     (R, p), A = kinematics.axis_distances(robot, links, arms, Q)
     assert np.all(A <= arms + 1e-12) and np.all(A >= 0)

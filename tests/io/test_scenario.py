@@ -353,7 +353,7 @@ BAD = {
     ),
     "unknown robot": (
         ('model = "puma560"', 'model = "kuka"'),
-        r"bad\.toml: robot\.model: expected one of 'puma560', 'ur5', found string 'kuka'",
+        r"bad\.toml: robot\.model: expected one of 'puma560', 'panda', .*'z1', found string 'kuka'",
     ),
     "missing urdf": (
         ('model = "puma560"', 'urdf = "nowhere.urdf"'),
@@ -428,13 +428,16 @@ def test_urdf_robot_with_obstacles_needs_links(tmp_path):
     text = URDF_SCENARIO.split("[[links]]")[0]
     # By default the link boxes come from the URDF's collision elements: this one has none.
     with pytest.raises(
-        ScenarioError, match=r"bad\.toml: robot\.urdf: .*has no collision element on a moving"
+        ScenarioError, match=r"bad\.toml: links: the robot 'planar2' carries no link boxes"
     ):
         load_scenario(write(tmp_path, text))
+    # Without obstacles it plans kinematically.
+    free = load_scenario(write(tmp_path, text.split("[[obstacles]]")[0]))
+    assert free.robot.links == () and not free.obstacles
     without = text.replace("[robot]\n", "[robot]\ncollision = false\n")
     assert without != text
     with pytest.raises(
-        ScenarioError, match=r"bad\.toml: links: the robot 'planar2' has no default"
+        ScenarioError, match=r"bad\.toml: links: the robot 'planar2' carries no link boxes"
     ):
         load_scenario(write(tmp_path, without))
     bad_joint = URDF_SCENARIO.replace('joint = "shoulder"', 'joint = "hip"')

@@ -131,15 +131,23 @@ def test_check_configuration_limits(robot):
     np.testing.assert_array_equal(robot.check_configuration("q", upper), upper)
 
 
-def test_rejects_multi_dof_joints():
-    model = pin.Model()
-    model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")  # nq=2, nv=1
-    with pytest.raises(InvalidInput, match="nq=2 and nv=1"):
-        Robot(model, "cart")
+def test_rejects_multi_dof_joints_by_name():
     model = pin.Model()
     model.addJoint(0, pin.JointModelTranslation(), pin.SE3.Identity(), "xyz")  # nq=nv=3
-    with pytest.raises(InvalidInput, match="'xyz'.*3 coordinates"):
+    with pytest.raises(InvalidInput, match="'xyz' is a JointModelTranslation.*3 coordinates"):
         Robot(model, "gantry")
+
+
+def test_a_continuous_joint_is_one_angle():
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")  # nq=2, nv=1
+    robot = Robot(model, "cart")
+    assert robot.dof == 1 and robot.joints[0].continuous
+    assert robot.position_limits.tolist() == [[-np.inf, np.inf]]
+    # Independent: the joint frame is Rz(q), also for an angle beyond a turn.
+    for q in (0.3, -2.0, 7.5):
+        np.testing.assert_allclose(robot.forward_kinematics([q])[0], rz(q), atol=1e-12)
+        np.testing.assert_allclose(robot.pinocchio_configuration([q]), [math.cos(q), math.sin(q)])
 
 
 def test_unknown_link_frame():
@@ -189,11 +197,79 @@ def test_from_urdf(tmp_path):
         r.check_configuration("q", [0.0, 0.5])
 
 
-def test_from_urdf_rejects_continuous_joint(tmp_path):
+def test_from_urdf_takes_a_continuous_joint(tmp_path):
     path = tmp_path / "wheel.urdf"
     path.write_text(URDF.replace('type="revolute"', 'type="continuous"'))
-    with pytest.raises(InvalidInput, match="nq must equal nv"):
+    r = Robot.from_urdf(path)
+    assert r.dof == 2 and r.model.nq == 3
+    q1, q2 = 4.0, 0.2  # beyond the revolute joint's old limits: a continuous joint has none
+    r.check_configuration("q", [q1, q2])
+    c, s = math.cos(q1), math.sin(q1)
+    shoulder = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0.1], [0, 0, 0, 1]])
+    np.testing.assert_allclose(r.forward_kinematics([q1, q2])[0], shoulder, atol=1e-12)
+
+
+GRIPPER = """<?xml version="1.0"?>
+<robot name="gripper">
+  <link name="base"/><link name="arm"/><link name="left"/><link name="right"/>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/>
+  </joint>
+  <joint name="finger_left" type="prismatic">
+    <parent link="arm"/><child link="left"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.04" effort="1" velocity="1"/>
+  </joint>
+  <joint name="finger_right" type="prismatic">
+    <parent link="arm"/><child link="right"/><origin xyz="0.3 0 0"/><axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.08" effort="1" velocity="1"/>
+    <mimic joint="finger_left" multiplier="2" offset="0.001"/>
+  </joint>
+</robot>
+"""
+
+
+def test_locked_fingers_leave_the_configuration_and_the_mimic_follows(tmp_path):
+    path = tmp_path / "gripper.urdf"
+    path.write_text(GRIPPER)
+    with pytest.raises(InvalidInput, match="'finger_right' mimics 'finger_left'.*lock"):
         Robot.from_urdf(path)
+    with pytest.raises(InvalidInput, match="no_such_joint.*shoulder"):
+        Robot.from_urdf(path, lock={"no_such_joint": 0.0})
+    with pytest.raises(InvalidInput, match="'finger_left' is locked at 0.5, outside"):
+        Robot.from_urdf(path, lock={"finger_left": 0.5})
+    robot = Robot.from_urdf(path, lock={"finger_left": 0.01})
+    assert robot.dof == 1 and robot.joint_names == ("shoulder",)
+    # Independent: the right finger's link sits at x = 0.3, y = -(2 * 0.01 + 0.001) in the
+    # shoulder's frame, which turns by q about z.
+    q = 0.4
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, np.array([q]))
+    right = data.oMf[robot.model.getFrameId("right")].translation
+    local = np.array([0.3, -(2 * 0.01 + 0.001), 0.0])
+    np.testing.assert_allclose(right, rz(q)[:3, :3] @ local, atol=1e-12)
+
+
+SRDF = """<?xml version="1.0"?>
+<robot name="gripper">
+  <disable_collisions link1="left" link2="base" reason="Never"/>
+  <disable_collisions link1="arm" link2="right" reason="Adjacent"/>
+</robot>
+"""
+
+
+def test_an_srdf_names_the_disabled_pairs_and_is_checked(tmp_path):
+    path, srdf = tmp_path / "gripper.urdf", tmp_path / "gripper.srdf"
+    path.write_text(GRIPPER)
+    srdf.write_text(SRDF)
+    robot = Robot.from_urdf(path, lock={"finger_left": 0.0}, srdf=srdf)
+    assert robot.disabled_pairs == {frozenset({"left", "base"}), frozenset({"arm", "right"})}
+    srdf.write_text(SRDF.replace('link1="left"', 'link1="thumb"'))
+    with pytest.raises(InvalidInput, match=r"gripper.srdf.*'thumb'"):
+        Robot.from_urdf(path, lock={"finger_left": 0.0}, srdf=srdf)
+    srdf.write_text("<robot>")
+    with pytest.raises(InvalidInput, match="could not read SRDF"):
+        Robot.from_urdf(path, lock={"finger_left": 0.0}, srdf=srdf)
 
 
 def test_the_puma560_carries_its_link_boxes_and_with_links_copies(robot):

@@ -11,7 +11,9 @@ import hybridplan as hp
 from hybridplan.collision import CollisionChecker
 from hybridplan.errors import InvalidInput
 from hybridplan.io.scenario import load_scenario
-from hybridplan.robot.urdf import enclosing_box, ur5, urdf_link_boxes
+from hybridplan.robot import ARMS, example_robot, ur5
+from hybridplan.robot.catalogue import arm_files, example_robot_data
+from hybridplan.robot.urdf import enclosing_box, urdf_link_boxes
 
 SCENARIO = "examples/scenarios/ur5_obstacles.toml"
 
@@ -93,27 +95,49 @@ def test_a_urdf_robot_carries_its_boxes_only_when_asked(tmp_path):
         hp.Robot.from_urdf(path, collision="yes")
 
 
-def test_ur5_link_boxes_enclose_every_collision_mesh_vertex():
-    robot = ur5()
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_catalogue_link_boxes_enclose_every_collision_mesh_vertex(name):
+    robot = example_robot(name)
     boxes = robot.links
-    assert robot.dof == 6 and robot.name == "ur5"
-    from hybridplan.robot.urdf import _UR5, _example_robot_data
-
-    share = _example_robot_data()
+    urdf, _ = arm_files(name)
+    # The URDF's own collision geometry on the same (locked) model, loaded here by Pinocchio.
     geometry = pin.buildGeomFromUrdf(
-        robot.model, str(share / _UR5), pin.GeometryType.COLLISION, package_dirs=[str(share)]
+        robot.model,
+        str(urdf),
+        pin.GeometryType.COLLISION,
+        package_dirs=[str(example_robot_data())],
     )
     moving = [g for g in geometry.geometryObjects if g.parentJoint > 0]
     assert len(moving) == len(boxes)
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
     for element, box in zip(moving, boxes):
         shape = element.geometry
-        if isinstance(shape, coal.Box):  # the UR5's ee_link is a small box
+        if isinstance(shape, coal.Box):  # the UR5's ee_link and the Panda's finger pads
             vertices = corners * np.asarray(shape.halfSide)
+        elif isinstance(shape, coal.Cylinder):  # the z1's: its two rims, densely
+            angle = np.linspace(0.0, 2.0 * np.pi, 721)
+            rim = shape.radius * np.column_stack([np.cos(angle), np.sin(angle)])
+            vertices = np.vstack(
+                [np.column_stack([rim, np.full(angle.size, z)]) for z in (-1, 1)]
+            ) * [1.0, 1.0, shape.halfLength]
         else:
             vertices = np.asarray(shape.vertices()) * element.meshScale
         M = element.placement.homogeneous
         assert inside(vertices @ M[:3, :3].T + M[:3, 3], box, tol=1e-7), box.name
+        assert box.joint == element.parentJoint - 1
+
+
+def test_the_catalogue_arms_load_whole():
+    panda = example_robot("panda")
+    # The fingers are locked: 7 joints, the finger boxes ride on the last one.
+    assert panda.dof == 7 and panda.joint_names[-1] == "panda_joint7"
+    assert {box.link for box in panda.links} >= {"panda_leftfinger", "panda_rightfinger"}
+    assert frozenset({"panda_link0", "panda_link1"}) in panda.disabled_pairs
+    kinova = example_robot("kinova")
+    assert [j.continuous for j in kinova.joints] == [True, False, False, True, False, True]
+    assert ur5().dof == 6 and ur5().name == "ur5"
+    with pytest.raises(InvalidInput, match="unknown arm 'iiwa'.*panda"):
+        example_robot("iiwa")
 
 
 def test_ur5_scenario_plans_end_to_end_with_certified_clearance():
