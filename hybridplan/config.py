@@ -37,7 +37,8 @@ class Limits:
         Symmetric bounds on ``|q'|`` (rad/s), ``|q''|`` (rad/s^2) and ``|q'''|`` (rad/s^3).
         Strictly positive and finite.
     position : (dof,) or (dof, 2) array_like, optional
-        ``|q| <= position`` or ``position[:, 0] <= q <= position[:, 1]`` (rad). ``None`` means
+        ``|q| <= position`` or ``position[:, 0] <= q <= position[:, 1]`` (rad; ``inf`` for an
+        unbounded side, such as a continuous joint's). ``None`` means
         "the robot's joint limits" and is filled in by the planner.
     """
 
@@ -102,14 +103,17 @@ def _position_bounds(value: object, dof: int) -> np.ndarray:
         raise InvalidInput(f"limits.position must be numbers, got {value!r}") from None
     if arr.ndim == 0:
         arr = np.full(dof, float(arr))
+    # An infinite bound leaves a joint unbounded on that side (a continuous joint's angle).
     if arr.shape == (dof,):
-        arr = as_float_array("limits.position", arr, (dof,), positive=True)
+        arr = as_float_array("limits.position", arr, (dof,), positive=True, finite=False)
         arr = np.stack([-arr, arr], axis=1)
     if arr.shape != (dof, 2):
         raise InvalidInput(
             f"limits.position must be a scalar, ({dof},) or ({dof}, 2) but has shape {arr.shape}"
         )
-    arr = as_float_array("limits.position", arr, (dof, 2))
+    arr = as_float_array("limits.position", arr, (dof, 2), finite=False)
+    if np.any(np.isnan(arr)):
+        raise InvalidInput(f"limits.position must be numbers or +/-inf, got {arr.tolist()}")
     bad = np.flatnonzero(arr[:, 0] >= arr[:, 1])
     if bad.size:
         j = int(bad[0])

@@ -169,3 +169,96 @@ def test_ur5_scenario_plans_end_to_end_with_certified_clearance():
         t = np.linspace(0, spline.duration, 3000)
         dense = checker.distances(spline(t)).distance.min()
         assert dense >= result.front.clearance[i] - 1e-12 >= -1e-12
+
+
+PANDA_DEFAULT = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])  # its SRDF's
+
+
+def test_panda_self_collision_at_its_standard_pose_needs_and_takes_its_srdf():
+    via = np.array(
+        [
+            PANDA_DEFAULT,
+            PANDA_DEFAULT + [0.8, 0.3, 0.0, 0.4, 0.0, -0.2, 0.0],
+            PANDA_DEFAULT + [-0.6, 0.2, 0.3, 0.3, 0.2, 0.1, 0.0],
+        ]
+    )
+    limits = hp.Limits([2.0] * 7, [8.0] * 7, [40.0] * 7)
+    far = [hp.Sphere(0.05, [2.0, 2.0, 2.0])]
+    swarm = hp.SwarmConfig(size=30, iterations=10, repository=30)
+    config = hp.PlannerConfig(seed=0, self_collision=True, swarm=swarm)
+    urdf, _ = arm_files("panda")
+    plain = hp.Robot.from_urdf(
+        urdf, [example_robot_data()], collision=True, lock={"panda_finger_joint1": 0.0}
+    )
+    # Without the SRDF, the boxes of links 5 and 7 overlap at the standard pose: refused, with
+    # the boxes, the links and the way out named.
+    with pytest.raises(InvalidInput, match=r"via\[0\] puts link boxes 'panda_link5_0'.*SRDF"):
+        hp.plan(via, far, limits=limits, robot=plain, config=config)
+    result = hp.plan(via, far, limits=limits, robot=example_robot("panda"), config=config)
+    feasible = result.front.violation == 0
+    assert feasible.any() and np.all(result.front.clearance[feasible] >= 0)
+
+
+PANDA_SCENARIO = """
+[scenario]
+units = "deg"
+[robot]
+{robot}
+[[via]]
+q = {start}
+[[via]]
+q = {end}
+[limits]
+velocity = {velocity}
+acceleration = {acceleration}
+jerk = {jerk}
+"""
+
+
+def test_scenario_robot_lock_and_srdf(tmp_path):
+    def load(robot: str, dof: int = 7) -> hp.Robot:
+        path = tmp_path / "panda.toml"
+        start = [0, -45, 0, -135, 0, 90, 45][:dof]
+        end = [40, -30, 0, -120, 0, 90, 45][:dof]
+        text = PANDA_SCENARIO.format(
+            robot=robot,
+            start=start,
+            end=end,
+            velocity=[100] * dof,
+            acceleration=[300] * dof,
+            jerk=[2000] * dof,
+        )
+        path.write_text(text)
+        return load_scenario(path).robot
+
+    opened = load('model = "panda"\nlock = { panda_finger_joint1 = 0.04 }')
+    closed = load('model = "panda"')
+    assert opened.dof == closed.dof == 7 and opened.disabled_pairs == closed.disabled_pairs
+    # The finger link rides 0.04 m further out along the hand's y axis when opened.
+    q = np.zeros(7)
+    finger = [
+        (r.model, r.model.createData(), r.model.getFrameId("panda_leftfinger"))
+        for r in (opened, closed)
+    ]
+    where = []
+    for model, data, frame in finger:
+        pin.framesForwardKinematics(model, data, q)
+        where.append(data.oMf[frame].translation.copy())
+    assert np.linalg.norm(where[0] - where[1]) == pytest.approx(0.04, abs=1e-12)
+    urdf, srdf = arm_files("panda")
+    share = example_robot_data()
+    # A URDF of one's own: lock in the file's units (deg) for a revolute joint.
+    own = load(
+        f'urdf = "{urdf}"\npackage_dirs = ["{share}"]\nsrdf = "{srdf}"\n'
+        "lock = { panda_finger_joint1 = 0.0, panda_joint7 = 45 }",
+        dof=6,
+    )
+    assert own.dof == 6 and own.joint_names[-1] == "panda_joint6" and own.disabled_pairs
+    assert len(own.links) == len(closed.links)
+    # Joint 7 locked at 45 deg: the hand's pose equals the 7-joint arm's at q7 = pi / 4.
+    seven = closed.forward_kinematics(np.r_[np.zeros(6), np.pi / 4])[-1]
+    np.testing.assert_allclose(own.forward_kinematics(np.zeros(6))[-1], seven, atol=1e-12)
+    with pytest.raises(InvalidInput, match=r"robot\.lock\.panda_joint9: the URDF has no such"):
+        load(f'urdf = "{urdf}"\nlock = {{ panda_joint9 = 0.0 }}')
+    with pytest.raises(InvalidInput, match=r"robot\.srdf: file not found"):
+        load(f'urdf = "{urdf}"\nsrdf = "missing.srdf"')
