@@ -35,7 +35,6 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario"]
 UNITS = ("deg", "rad")
 # The most a scenario file may hold: a dense path of 100,000 six-joint via-points fits.
 MAX_SCENARIO_BYTES = 16 * 2**20
-# Built-in models, each carrying the boxes enclosing its moving links.
 REFINE_MODES = ("none", "selected", "all")
 _SECTIONS = ("scenario", "robot", "via", "limits", "planner", "obstacles", "links")
 _REQUIRED_SECTIONS = ("scenario", "robot", "via", "limits")

@@ -178,12 +178,8 @@ class TrajectoryProblem:
         # An unbounded band (a continuous joint's positions) has its middle at 0 and an infinite
         # half-width: every value lies at its centre, never near a bound.
         bounded = np.isfinite(self.band_scale)
-        self.band_mid = np.where(
-            bounded,
-            0.5
-            * (np.where(bounded, self.band_upper, 0.0) + np.where(bounded, self.band_lower, 0.0)),
-            0.0,
-        )
+        with np.errstate(invalid="ignore"):  # inf + -inf where unbounded
+            self.band_mid = np.where(bounded, 0.5 * (self.band_upper + self.band_lower), 0.0)
         if not (np.isfinite(margin) and margin >= 0):
             raise InvalidInput(f"margin must be a distance >= 0 in metres, got {margin}")
         self.collision = collision
