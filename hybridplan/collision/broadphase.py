@@ -83,6 +83,14 @@ class PairBounds:
         self.self_pairs = list(self_pairs)
         self.link_inner = np.min(self.link_half, axis=1)
         self.link_outer = np.linalg.norm(self.link_half, axis=1)
+        # Box obstacles also bracket from their own side: the signed distance from the box to a
+        # link box's centre, less and no more than the link's bounding radius (a table's
+        # bounding sphere is as wide as the table, which leaves its pairs undecided).
+        self.boxes = np.array([i for i, p in enumerate(parts) if isinstance(p, Box)], int)
+        boxes = [parts[i] for i in self.boxes]
+        self.box_rot = np.array([b.rotation for b in boxes]).reshape(-1, 3, 3)
+        self.box_centre = np.array([b.center for b in boxes]).reshape(-1, 3)
+        self.box_half = np.array([0.5 * b.size for b in boxes]).reshape(-1, 3)
         self.tree = cKDTree(self.center) if len(parts) > TREE_FROM else None
         self.largest = float(self.outer.max(initial=0.0))
         self.pieces = [] if self.tree is None else [_pieces(half) for half in self.link_half]
@@ -99,8 +107,16 @@ class PairBounds:
         rot, centre = frames  # (k, L, 3, 3), (k, L, 3)
         if self.tree is None:
             signed = _signed(rot, centre, self.link_half[None], self.center[None, None])
-            lower = (signed - self.outer[None, None, :]).reshape(rot.shape[0], -1)
-            upper = (signed - self.inner[None, None, :]).reshape(rot.shape[0], -1)
+            low, high = signed - self.outer, signed - self.inner  # (k, L, O)
+            if self.boxes.size:
+                # (k, B, L): each box obstacle to every link box's centre.
+                own = _signed(self.box_rot, self.box_centre, self.box_half, centre[:, None])
+                own = np.swapaxes(own, 1, 2)  # (k, L, B)
+                box = self.boxes
+                low[..., box] = np.maximum(low[..., box], own - self.link_outer[:, None])
+                high[..., box] = np.minimum(high[..., box], own)
+            lower = low.reshape(rot.shape[0], -1)
+            upper = high.reshape(rot.shape[0], -1)
         else:
             lower, upper = self._nearest(rot, centre)
         if self.self_pairs:

@@ -833,6 +833,24 @@ def test_via_in_self_collision_is_rejected():
         hp.TrajectoryProblem(via, LIMITS, collision=checker)
 
 
+def test_box_obstacles_bracket_from_their_own_side():
+    # A table wider than the arm's reach and a small tilted box, against a brute-force coal loop:
+    # the bracket holds the exact (signed) distance, also where a link box dips into the table,
+    # and is far narrower than the table's bounding sphere alone would give (1.2 m wide).
+    rng = np.random.default_rng(21)
+    table = g.Box([1.6, 1.6, 0.04], [0.2, 0.1, -0.35])
+    small = g.Box([0.08, 0.05, 0.1], [0.4, 0.3, 0.2], rot(rng))
+    checker = col.CollisionChecker(ROBOT, [table, small], LINKS)
+    Q = random_configurations(ROBOT, rng, 200)
+    lower, upper = checker.bound_pairs(checker.link_frames(Q))
+    exact = brute_force(ROBOT, LINKS, [table, small], Q).reshape(len(Q), -1)
+    assert np.all(lower <= exact + 2e-6) and np.all(upper >= exact - 2e-6)
+    assert np.any(exact < 0)  # some configurations put a link into the table
+    width = (upper - lower).reshape(len(Q), len(LINKS), 2)[..., 0]
+    outer = np.linalg.norm([0.8, 0.8, 0.02])
+    assert np.median(width) < 0.3 * outer
+
+
 # --- many obstacles: the k-d tree broad phase -------------------------------------------------
 
 
