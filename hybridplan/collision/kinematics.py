@@ -106,13 +106,27 @@ def link_frames(
 
 def _box_frames(
     rots: np.ndarray, origins: np.ndarray, links: Sequence[LinkBox]
-) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Per box, its rotation ``(3, 3, k)`` and centre ``(3, k)``, configurations last."""
-    R, p = [], []
-    for box in links:
-        Rj = rots[box.joint]
-        R.append(_right_multiply(Rj, box.placement[:3, :3]))
-        p.append(origins[box.joint] + _apply(Rj, box.placement[:3, 3]))
+) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes' rotations ``(L, 3, 3, k)`` and centres ``(L, 3, k)``, configurations last:
+    each box's joint frame times its placement, for all boxes at once (the same products, in
+    the same order, as :func:`_right_multiply` and :func:`_apply` per box)."""
+    k = rots.shape[-1]
+    if not links:
+        return np.zeros((0, 3, 3, k)), np.zeros((0, 3, k))
+    carrier = [box.joint for box in links]
+    Rj = rots[carrier]  # (L, 3, 3, k)
+    M = np.stack([box.placement[:3, :3] for box in links])  # (L, 3, 3)
+    t = np.stack([box.placement[:3, 3] for box in links])  # (L, 3)
+    R = (
+        Rj[:, :, 0:1] * M[:, None, 0, :, None]
+        + Rj[:, :, 1:2] * M[:, None, 1, :, None]
+        + Rj[:, :, 2:3] * M[:, None, 2, :, None]
+    )
+    p = origins[carrier] + (
+        Rj[:, :, 0] * t[:, None, 0, None]
+        + Rj[:, :, 1] * t[:, None, 1, None]
+        + Rj[:, :, 2] * t[:, None, 2, None]
+    )
     return R, p
 
 
@@ -125,15 +139,12 @@ def frames_and_joints(
     return boxes, (np.moveaxis(rots, -1, 0), np.moveaxis(origins, -1, 0))
 
 
-def _stacked(R: list[np.ndarray], p: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def _stacked(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The boxes' frames as ``(k, L, 3, 3)`` and ``(k, L, 3)``, configurations first."""
-    k = R[0].shape[-1] if R else 0
-    rot = np.empty((k, len(R), 3, 3))
-    centre = np.empty((k, len(p), 3))
-    for i, (Ri, pi) in enumerate(zip(R, p, strict=True)):
-        rot[:, i] = np.moveaxis(Ri, -1, 0)
-        centre[:, i] = pi.T
-    return rot, centre
+    return (
+        np.ascontiguousarray(np.moveaxis(R, -1, 0)),
+        np.ascontiguousarray(np.moveaxis(p, -1, 0)),
+    )
 
 
 def link_lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
@@ -184,16 +195,20 @@ def axis_distances(
     R, p = _box_frames(rots, origins, links)
     out = np.empty((Q.shape[0], len(links), robot.dof))
     out[:] = arms
+    if not links:
+        return _stacked(R, p), out
+    centres = p  # (L, 3, k)
+    carrier = np.array([box.joint for box in links])
+    radius = np.array([box.bounding_radius for box in links])[:, None]
     for j, joint in enumerate(robot.joints):
         if joint.kind != "R":
             continue
+        moved = np.flatnonzero(carrier >= j)  # the boxes joint j carries, all at once
         direction, origin = _world_axis(rots[j], joint), origins[j]  # (3, k) each
-        for i, box in enumerate(links):
-            if box.joint < j:
-                continue
-            rel = p[i] - origin
-            along = rel[0] * direction[0] + rel[1] * direction[1] + rel[2] * direction[2]
-            square = rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2] - along * along
-            off = np.sqrt(np.maximum(square, 0.0)) + box.bounding_radius
-            out[:, i, j] = np.minimum(off, arms[i, j])
+        rel = centres[moved] - origin  # (n, 3, k)
+        r0, r1, r2 = rel[:, 0], rel[:, 1], rel[:, 2]
+        along = r0 * direction[0] + r1 * direction[1] + r2 * direction[2]
+        square = r0 * r0 + r1 * r1 + r2 * r2 - along * along
+        off = np.sqrt(np.maximum(square, 0.0)) + radius[moved]
+        out[:, moved, j] = np.minimum(off, arms[moved, j][:, None]).T
     return _stacked(R, p), out
