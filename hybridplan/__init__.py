@@ -19,6 +19,8 @@ from .config import (
     Limits,
     PlannerConfig,
     RefineConfig,
+    Selection,
+    SelectRule,
     ShapeConfig,
     SwarmConfig,
 )
@@ -89,6 +91,8 @@ __all__ = [
     "Robot",
     "Scenario",
     "ScenarioError",
+    "SelectRule",
+    "Selection",
     "SolveKind",
     "ShapeConfig",
     "ShapeFront",

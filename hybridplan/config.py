@@ -5,6 +5,7 @@ Units are SI with angles in radians. Per-joint quantities are ``(dof,)`` arrays.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -415,6 +416,80 @@ def check_interval_bounds(value: object) -> tuple[float, float]:
     return low, high
 
 
+class SelectRule(enum.Enum):
+    """Which member of the front a plan selects (:class:`Selection`)."""
+
+    KNEE = "knee"
+    """The fuzzy compromise of the paper's eqs. (18)-(19): the largest Z-type membership."""
+    FASTEST = "fastest"
+    """The shortest feasible duration (the smoothest of equally fast ones)."""
+    TIME = "time"
+    """The smoothest feasible member within a duration budget (s)."""
+    JERK = "jerk"
+    """The fastest feasible member within a jerk budget (S2, rad/s^3)."""
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The selection rule of a plan: ``Selection()`` (the knee), ``Selection(SelectRule.FASTEST)``,
+    ``Selection(SelectRule.TIME, 9.5)`` (T <= 9.5 s, smoothest), ``Selection(SelectRule.JERK,
+    2.0)`` (S2 <= 2 rad/s^3, fastest). :meth:`parse` reads the command line's form
+    (``"knee"``, ``"fastest"``, ``"time<=9.5"``, ``"jerk<=2"``; seconds and rad/s^3).
+
+    When no feasible member meets a budget, the plan selects the feasible member nearest to it
+    (the fastest for a time budget, the smoothest for a jerk budget) and says so
+    (``PlanResult.selection_met`` is false).
+    """
+
+    rule: SelectRule = SelectRule.KNEE
+    bound: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.rule, SelectRule):
+            raise InvalidInput(f"Selection.rule must be a SelectRule, got {self.rule!r}")
+        if self.rule in (SelectRule.TIME, SelectRule.JERK):
+            unit = "seconds" if self.rule is SelectRule.TIME else "rad/s^3"
+            if self.bound is None:
+                raise InvalidInput(f"a {self.rule.value} budget needs a bound ({unit}), got None")
+            value = check_number(
+                f"{self.rule.value} budget", self.bound, 0.0, above=True, unit=unit
+            )
+            object.__setattr__(self, "bound", value)
+        elif self.bound is not None:
+            raise InvalidInput(f"the {self.rule.value} rule takes no bound, got {self.bound!r}")
+
+    @classmethod
+    def parse(cls, text: str) -> Selection:
+        """``"knee"``, ``"fastest"``, ``"time<=T"`` (s) or ``"jerk<=J"`` (rad/s^3)."""
+        if not isinstance(text, str):
+            raise InvalidInput(f"a selection is a string such as 'knee', got {text!r}")
+        form = text.replace(" ", "")
+        for rule in (SelectRule.KNEE, SelectRule.FASTEST):
+            if form == rule.value:
+                return cls(rule)
+        for rule in (SelectRule.TIME, SelectRule.JERK):
+            prefix = f"{rule.value}<="
+            if form.startswith(prefix):
+                try:
+                    bound = float(form[len(prefix) :])
+                except ValueError:
+                    bound = math.nan
+                if not math.isfinite(bound):
+                    raise InvalidInput(
+                        f"selection {text!r}: expected a number after {prefix!r}, such as "
+                        f"'{prefix}9.5'"
+                    )
+                return cls(rule, bound)
+        raise InvalidInput(
+            f"selection {text!r}: expected 'knee', 'fastest', 'time<=T' (s) or 'jerk<=J' (rad/s^3)"
+        )
+
+    def __str__(self) -> str:
+        if self.bound is None:
+            return self.rule.value
+        return f"{self.rule.value}<={self.bound:g}"
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Everything :func:`hybridplan.plan` needs besides the task itself.
@@ -447,6 +522,10 @@ class PlannerConfig:
         Shape freedom on top of the paper family (``None``, the default: the paper family
         only, bit for bit). The plan then also returns the richer family's front
         (``PlanResult.shape``) and selects from both.
+    select : Selection or str
+        Which member the plan selects (and ``refine="selected"`` refines): the fuzzy knee by
+        default, the fastest, or the best within a time or jerk budget (:class:`Selection`;
+        a string as :meth:`Selection.parse` reads).
     workers : int, optional
         Worker processes started for the run (``None``, the default: this process). The
         swarm's batches are split in contiguous chunks, one per worker, and each member's
@@ -468,8 +547,15 @@ class PlannerConfig:
     self_collision: bool = False
     shape: ShapeConfig | None = None
     workers: int | None = None
+    select: Selection | str = field(default_factory=Selection)
 
     def __post_init__(self) -> None:
+        if isinstance(self.select, str):
+            object.__setattr__(self, "select", Selection.parse(self.select))
+        if not isinstance(self.select, Selection):
+            raise InvalidInput(
+                f"select must be a Selection or a string such as 'fastest', got {self.select!r}"
+            )
         if self.workers is not None:
             try:
                 check_int("workers", self.workers, 1, MAX_WORKERS)
@@ -503,6 +589,13 @@ class PlannerConfig:
             raise InvalidInput(
                 f"refine must be 'none', 'selected', 'all' or a RefineConfig, got {self.refine!r}"
             )
+
+    @property
+    def selection(self) -> Selection:
+        """:attr:`select` as a :class:`Selection` (a string is parsed when the config is
+        made)."""
+        assert isinstance(self.select, Selection)  # __post_init__ parses a string
+        return self.select
 
     @property
     def refinement(self) -> RefineConfig | None:

@@ -96,7 +96,7 @@ def plan(
     with workers(problem, run_on) as pool:
         archive = _swarm(problem, config, pool, callback)
         swarm_done = time.perf_counter()
-        assembled = assemble(problem, archive.X)
+        assembled = assemble(problem, archive.X, config.selection)
         refined = time.perf_counter()
         if config.refinement is not None:
             swarm = assembled
@@ -113,14 +113,16 @@ def plan(
     if swarm is not None:
         # Filtered again, measured again and selected again: refined members can dominate
         # their neighbours, and the anchors widen the front.
-        assembled = assemble(problem, X)
+        assembled = assemble(problem, X, config.selection)
         accepted = sum(r.accepted for r in records)
         message = f"{assembled.message}; refinement accepted {accepted} of {len(records)} solves"
         assembled = dataclasses.replace(assembled, message=message)
     selected_at = time.perf_counter()
     shaped = None
     if config.shape is not None:
-        shaped = shape_front(problem, config.shape, assembled.front, shape_callback)
+        shaped = shape_front(
+            problem, config.shape, assembled.front, shape_callback, config.selection
+        )
         assembled = dataclasses.replace(
             assembled,
             status=PlanStatus.OK if np.any(shaped.violation == 0) else assembled.status,
@@ -174,6 +176,7 @@ def plan(
         swarm_metrics=None if swarm is None else swarm.metrics,
         shape=shaped,
         diagnosis=diagnosis,
+        selection_met=assembled.selection_met if shaped is None else shaped.selection_met,
     )
 
 

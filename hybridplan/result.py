@@ -30,8 +30,11 @@ class PlanResult:
     ``status`` says how the plan ended (:class:`PlanStatus`: ``OK``, ``INFEASIBLE`` when no
     member satisfies every limit, ``COLLIDING`` when every member collides), ``message`` the
     same in words. ``trajectory`` is the selected member as a :class:`ViaPointSpline`;
-    ``selected`` its index in ``front``; ``clearance`` its certified clearance (m). When no
-    feasible member was found, ``selected`` is the least violating member. ``timings`` are
+    ``selected`` its index in ``front``, picked by ``config.select`` (the fuzzy knee by
+    default, :class:`hybridplan.Selection`); ``selection_met`` is false when no feasible member
+    met that rule's budget (the nearest was selected; ``message`` says so) or none is feasible;
+    ``clearance`` its certified clearance (m). When no feasible member was found, ``selected``
+    is the least violating member. ``timings`` are
     wall seconds per stage (``swarm`` and ``refinement`` apart).
 
     With refinement on, ``refinements`` holds one :class:`hybridplan.optimize.refine.Refinement`
@@ -72,6 +75,7 @@ class PlanResult:
     swarm_metrics: Metrics | None = None
     shape: ShapeFront | None = None
     diagnosis: Diagnosis | None = None
+    selection_met: bool = True
 
     @property
     def success(self) -> bool:

@@ -328,6 +328,29 @@ def test_bad_rate_exits_2(scenes, tmp_path, rate, capsys):
     assert not (tmp_path / "out").exists()
 
 
+def test_select_overrides_the_file_and_is_reported(scenes, tmp_path):
+    args = ["plan", str(scenes["none"]), "--out", str(tmp_path), "--rate", "10", "--quiet"]
+    run = run_main(*args, "--select", "fastest", "--no-figures")
+    assert run.code == 0, run.stderr
+    data = run.result()
+    assert data["selection"] == {"rule": "fastest", "bound": None, "met": True}
+    T = np.array(data["front"]["objectives"])[:, 0]
+    feasible = np.array(data["front"]["violation"]) == 0
+    assert T[data["selected"]] == T[feasible].min()
+    # A budget no member meets: the nearest is selected, and the file says it was not met.
+    run = run_main(*args, "--select", "time<=0.1", "--no-figures")
+    assert run.code == 0, run.stderr
+    assert run.result()["selection"] == {"rule": "time", "bound": 0.1, "met": False}
+
+
+def test_bad_select_exits_2(scenes, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:  # argparse's own exit
+        main(["plan", str(scenes["none"]), "--out", str(tmp_path / "out"), "--select", "slow"])
+    assert exit_info.value.code == 2
+    reason = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--select" in reason and "'slow'" in reason and "fastest" in reason
+
+
 def test_no_feasible_trajectory_exits_1(scenes, tmp_path):
     args = ["plan", str(scenes["infeasible"]), "--out", str(tmp_path), "--rate", "10"]
     run = run_main(*args, "--no-figures")

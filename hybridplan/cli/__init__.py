@@ -1,12 +1,12 @@
 """The ``hybridplan`` command: plan a scenario file, many at once, or the paper benchmark.
 
-    hybridplan plan SCENE.toml --out DIR [--seed N] [--no-refine] [--rate HZ] [--max-rows N]
-                    [--quiet] [--no-figures]
+    hybridplan plan SCENE.toml --out DIR [--seed N] [--no-refine] [--select RULE] [--rate HZ]
+                    [--max-rows N] [--quiet] [--no-figures]
     hybridplan plan-many SCENE.toml... --out DIR [--scheduler ADDRESS | --workers N]
-                         [--connect-timeout SECONDS] [--seed N] [--no-refine] [--rate HZ]
-                         [--max-rows N] [--quiet] [--no-figures]
-    hybridplan demo --out DIR [--seed N] [--no-refine] [--rate HZ] [--max-rows N] [--quiet]
-                    [--no-figures]
+                         [--connect-timeout SECONDS] [--seed N] [--no-refine] [--select RULE]
+                         [--rate HZ] [--max-rows N] [--quiet] [--no-figures]
+    hybridplan demo --out DIR [--seed N] [--no-refine] [--select RULE] [--rate HZ] [--max-rows N]
+                    [--quiet] [--no-figures]
 
 ``plan`` and ``demo`` write ``result.json`` (the front, the selection, metrics, timings, solver
 statuses, versions), ``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the

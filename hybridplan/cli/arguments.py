@@ -11,7 +11,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import MAX_SEED
+from ..config import MAX_SEED, Selection
+from ..errors import InvalidInput
 from ..io.export import MAX_CSV_ROWS
 
 
@@ -21,6 +22,7 @@ class RunOptions:
 
     seed: int | None = None
     refine: bool = True
+    select: Selection | None = None
     rate: float = 1000.0
     quiet: bool = False
     figures: bool = True
@@ -31,11 +33,20 @@ class RunOptions:
         return cls(
             seed=args.seed,
             refine=not args.no_refine,
+            select=args.select,
             rate=args.rate,
             quiet=args.quiet,
             figures=not args.no_figures,
             max_rows=args.max_rows,
         )
+
+
+def _selection(text: str) -> Selection:
+    """``--select``: :meth:`Selection.parse`, its error as argparse's."""
+    try:
+        return Selection.parse(text)
+    except InvalidInput as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def _positive(what: str):
@@ -127,6 +138,15 @@ def parser() -> argparse.ArgumentParser:
         )
         sub.add_argument(
             "--no-refine", action="store_true", help="the swarm alone (no Ipopt refinement)"
+        )
+        sub.add_argument(
+            "--select",
+            type=_selection,
+            default=None,
+            metavar="RULE",
+            help="which member to select (override the scenario's): knee (the fuzzy "
+            "compromise), fastest, time<=T (the smoothest within T s) or jerk<=J (the fastest "
+            "within S2 <= J rad/s^3)",
         )
         sub.add_argument(
             "--rate",

@@ -101,7 +101,7 @@ def _read(paths: Sequence[Path], options: RunOptions) -> list[_Scene]:
     scenes = [_Scene(Path(p), name) for p, name in zip(paths, folder_names(paths))]
     for scene in scenes:
         try:
-            scenario = _configured(load_scenario(scene.path), options.seed, options.refine)
+            scenario = _configured(load_scenario(scene.path), options)
             check_rows(scenario, options)
         except INVALID as error:
             # A scenario error names the file first, as the table's first column already does.

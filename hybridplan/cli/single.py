@@ -129,13 +129,16 @@ def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
         plotting.save_figure(make(), folder.file(name))
 
 
-def _configured(scenario: Scenario, seed: int | None, refine: bool) -> Scenario:
-    """``scenario`` with ``--seed`` and ``--no-refine`` applied to its configuration."""
+def _configured(scenario: Scenario, options: RunOptions) -> Scenario:
+    """``scenario`` with ``--seed``, ``--no-refine`` and ``--select`` applied to its
+    configuration."""
     config = scenario.config
-    if seed is not None:
-        config = dataclasses.replace(config, seed=seed)
-    if not refine:
+    if options.seed is not None:
+        config = dataclasses.replace(config, seed=options.seed)
+    if not options.refine:
         config = dataclasses.replace(config, refine="none")
+    if options.select is not None:
+        config = dataclasses.replace(config, select=options.select)
     return dataclasses.replace(scenario, config=config)
 
 
@@ -209,7 +212,7 @@ def _both_families(shape: ShapeFront, seconds: float) -> str:
 def run(scenario: Scenario, out: Path, options: RunOptions | None = None) -> int:
     """Plan ``scenario``, write the outputs into ``out`` and return the exit code."""
     options = RunOptions() if options is None else options
-    scenario = _configured(scenario, options.seed, options.refine)
+    scenario = _configured(scenario, options)
     check_rows(scenario, options)
     with OutputFolder(out) as folder:  # checked, and held, before the plan starts
         result = _plan(scenario, options.quiet)
@@ -224,7 +227,9 @@ def run(scenario: Scenario, out: Path, options: RunOptions | None = None) -> int
         swarm, refinement = result.timings["swarm"], result.timings["refinement"]
         lines = [
             f"{scenario.name}: {result.message}",
-            f"selected: T = {T:.4f} s, S2 = {S2:.4g} rad/s^3; front of {len(result.front)}; "
+            f"selected ({result.config.selection}"
+            f"{'' if result.selection_met else ', not met'}): T = {T:.4f} s, "
+            f"S2 = {S2:.4g} rad/s^3; front of {len(result.front)}; "
             f"swarm {swarm:.2f} s, refinement {refinement:.2f} s",
         ]
         if result.shape is not None:

@@ -412,7 +412,9 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
 
     Keys: ``status`` (``"ok"``, ``"infeasible"`` or ``"colliding"``), ``success``, ``message``,
     ``front`` (``intervals`` (m, n_h), ``objectives`` (m, 2), ``violation``, ``membership``,
-    ``clearance``), ``selected``, ``seed``, ``evaluations``, ``clearance`` (the selected
+    ``clearance``), ``selected``, ``selection`` (``rule``: ``"knee"``, ``"fastest"``, ``"time"``
+    or ``"jerk"``; ``bound``: the budget in s or rad/s^3, ``None`` for the first two; ``met``:
+    whether a feasible member met it), ``seed``, ``evaluations``, ``clearance`` (the selected
     member's), ``trajectory`` (the selected one: ``joint_names`` and :func:`trajectory_dict`;
     with shape freedom it may be of the jerk-step family), ``metrics`` (every field of
     :class:`Metrics`), ``history``, ``timings`` (s), ``refinements`` (every field of each
@@ -421,9 +423,8 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
     both families with every member in full, ``None`` otherwise), ``diagnosis`` (when nothing
     feasible was found: every field of :class:`hybridplan.Diagnosis`, ``advice`` as the
     :class:`hybridplan.Advice` names and ``advice_text`` as their words; ``None`` otherwise),
-    ``inputs`` (:func:`inputs_dict`),
-    ``config`` (the :class:`PlannerConfig`) and ``versions``. ``joint_names`` defaults to the
-    robot's.
+    ``inputs`` (:func:`inputs_dict`), ``config`` (the :class:`PlannerConfig`) and ``versions``.
+    ``joint_names`` defaults to the robot's.
     """
     trajectory = result.trajectory
     given = result.inputs.joint_names if joint_names is None else joint_names
@@ -435,6 +436,11 @@ def result_dict(result: PlanResult, joint_names: Sequence[str] | None = None) ->
         "message": str(result.message),
         "front": _front_dict(result.front),
         "selected": int(result.selected),
+        "selection": {
+            "rule": result.config.selection.rule.value,
+            "bound": result.config.selection.bound,
+            "met": bool(result.selection_met),
+        },
         "seed": _jsonable(result.seed),
         "evaluations": int(result.evaluations),
         "clearance": _jsonable(result.clearance),

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..collision.shapes import Box, Capsule, Cylinder, Sphere
-from ..config import Limits, PlannerConfig, RefineConfig, ShapeConfig, SwarmConfig
+from ..config import Limits, PlannerConfig, RefineConfig, Selection, ShapeConfig, SwarmConfig
 from ..robot import ARMS, LinkBox, Robot, example_robot, puma560, urdf_link_boxes
 from ..robot.catalogue import arm_files
 from ..robot.locking import joint_types
@@ -439,6 +439,8 @@ def _planner(r: KeyReader, value: object, scale: np.ndarray, inner: int) -> Plan
                 kwargs[k] = r.choice(key, v, REFINE_MODES)
         elif k == "virtual_points":
             kwargs[k] = r.choice(key, v, ("free", "midpoint"))
+        elif k == "select":
+            kwargs[k] = r.build(key, Selection.parse, r.string(key, v))
         elif k == "workers":
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 raise r.error(

@@ -13,9 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import Selection
 from ..trajectory.limits import Extrema
-from .pareto import front_mask, fuzzy_select, hypervolume_2d, spacing, spread
+from .pareto import front_mask, hypervolume_2d, spacing, spread
 from .problem import TrajectoryProblem
+from .selection import select
 
 
 class PlanStatus(enum.Enum):
@@ -90,13 +92,17 @@ class AssembledFront:
     metrics: Metrics
     status: PlanStatus
     message: str
+    selection_met: bool = True
 
 
-def assemble(problem: TrajectoryProblem, X: np.ndarray) -> AssembledFront:
+def assemble(
+    problem: TrajectoryProblem, X: np.ndarray, selection: Selection | None = None
+) -> AssembledFront:
     """Sort a member set ``X`` into a :class:`Front` by duration, select and measure.
 
     The members are evaluated once more, so the returned objectives and violations come from the
     exact evaluator even for candidates that entered the repository through the scaling law.
+    ``selection`` picks the selected member (default: the fuzzy knee, :mod:`.selection`).
     The status is :attr:`PlanStatus.OK` when a member is feasible, else
     :attr:`PlanStatus.COLLIDING` when every member collides and :attr:`PlanStatus.INFEASIBLE`
     otherwise.
@@ -109,7 +115,7 @@ def assemble(problem: TrajectoryProblem, X: np.ndarray) -> AssembledFront:
     keep = order[front_mask(final.objectives[order], final.violation[order])]
     X, final = X[keep], final.take(keep)
     F, CV = final.objectives, final.violation
-    choice = fuzzy_select(F, CV)
+    choice = select(F, CV, Selection() if selection is None else selection)
     # Both certificates are valid lower bounds; the swarm's may be the larger where its first
     # grid happened to settle an interval early.
     clearance = np.maximum(problem.certified_clearance(X), final.clearance)
@@ -139,8 +145,9 @@ def assemble(problem: TrajectoryProblem, X: np.ndarray) -> AssembledFront:
         status = PlanStatus.OK
         n_ok = int(feasible.sum())
         message = (
-            f"{n_ok} feasible members on the front; selected index {choice.index} "
-            f"(T = {F[choice.index, 0]:.4g} s, S2 = {F[choice.index, 1]:.4g} rad/s^3)"
+            f"{n_ok} feasible members on the front; selected index {choice.index}, "
+            f"{choice.message} (T = {F[choice.index, 0]:.4g} s, S2 = {F[choice.index, 1]:.4g} "
+            "rad/s^3)"
         )
     else:
         nan = float("nan")
@@ -155,4 +162,4 @@ def assemble(problem: TrajectoryProblem, X: np.ndarray) -> AssembledFront:
             f"{reason}; the least violating member (cv = {CV[choice.index]:.3g}, certified "
             f"clearance {clearance[choice.index]:.4g} m) is returned as selected, infeasible"
         )
-    return AssembledFront(front, choice.index, metrics, status, message)
+    return AssembledFront(front, choice.index, metrics, status, message, choice.met)

@@ -351,6 +351,14 @@ BAD = {
         ("interval_bounds = [0.05, 5.0]", "interval_bounds = [5.0, 0.05]"),
         r"bad\.toml: planner: interval_bounds must satisfy 0 < low < high",
     ),
+    "bad selection": (
+        ("interval_bounds = [0.05, 5.0]", 'interval_bounds = [0.05, 5.0]\nselect = "slowest"'),
+        r"bad\.toml: planner\.select: selection 'slowest': expected 'knee', 'fastest'",
+    ),
+    "selection type": (
+        ("interval_bounds = [0.05, 5.0]", "interval_bounds = [0.05, 5.0]\nselect = 3"),
+        r"bad\.toml: planner\.select: expected a non-empty string, found",
+    ),
     "unknown robot": (
         ('model = "puma560"', 'model = "kuka"'),
         r"bad\.toml: robot\.model: expected one of 'puma560', 'panda', .*'z1', found string 'kuka'",
@@ -389,6 +397,15 @@ BAD_OBSTACLES = {
         r"bad\.toml: obstacles\[0\]\.rpy: expected 3 numbers \(roll, pitch, yaw\) in rad, found 2",
     ),
 }
+
+
+def test_planner_select_reads_a_rule(tmp_path):
+    old = "[planner]\n"
+    text = paper_text(old, old + 'select = "jerk <= 1.5"\n')
+    assert text != paper_text()
+    config = load_scenario(write(tmp_path, text)).config
+    assert config.selection == hp.Selection(hp.SelectRule.JERK, 1.5)
+    assert load_scenario(write(tmp_path, paper_text())).config.selection == hp.Selection()
 
 
 @pytest.mark.parametrize("case", list(BAD))

@@ -18,13 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...config import ShapeConfig
+from ...config import Selection, ShapeConfig
 from ...errors import InvalidInput
 from ...trajectory.steps import JerkStepTrajectory, Trajectory
 from ..front import Front
-from ..pareto import front_mask, fuzzy_select, hypervolume_2d
+from ..pareto import front_mask, hypervolume_2d
 from ..problem import TrajectoryProblem
 from ..refine.records import SolveOutcome
+from ..selection import select
 from .exchange import StepExchange
 from .program import Objective, StepProgram
 
@@ -67,12 +68,12 @@ class ShapeFront:
     ``objectives`` ``(m, 2)`` (s, rad/s^3), ``violation`` ``(m,)`` (zero: only feasible
     members join, unless nothing is feasible, when the paper front's least violating member
     stands alone), ``clearance`` ``(m,)`` the certified clearance (m, ``inf`` without
-    obstacles), ``membership`` the fuzzy membership and ``selected`` the member the fuzzy rule
-    picks. ``hypervolume`` is at the problem's reference
-    point, like the paper front's. ``min_time`` is the jerk-step family's minimum time,
-    ``paper_min_time`` the paper front's (both ``nan`` when that family has no feasible
-    member). ``solves`` records every solve, ``steps`` the steps per
-    segment, ``seconds`` the wall time (building the NLP included).
+    obstacles), ``membership`` the fuzzy membership and ``selected`` the member the plan's
+    selection rule picks (``selection_met``: whether a feasible member met it).
+    ``hypervolume`` is at the problem's reference point, like the paper front's.
+    ``min_time`` is the jerk-step family's minimum time, ``paper_min_time`` the paper front's
+    (both ``nan`` when that family has no feasible member). ``solves`` records every solve,
+    ``steps`` the steps per segment, ``seconds`` the wall time (building the NLP included).
     """
 
     members: tuple[Trajectory, ...]
@@ -88,6 +89,7 @@ class ShapeFront:
     solves: tuple[ShapeSolve, ...]
     steps: np.ndarray
     seconds: float
+    selection_met: bool = True
 
     def __len__(self) -> int:
         return len(self.members)
@@ -127,9 +129,11 @@ def shape_front(
     config: ShapeConfig,
     paper: Front,
     callback: Callable[[ShapeSolve], None] | None = None,
+    selection: Selection | None = None,
 ) -> ShapeFront:
     """The jerk-step family's solves and the paper front, filtered into one front;
-    ``callback`` is called with each :class:`ShapeSolve` as it ends."""
+    ``callback`` is called with each :class:`ShapeSolve` as it ends; ``selection`` picks the
+    selected member of both (default: the fuzzy knee)."""
     start = time.perf_counter()
     feasible = np.flatnonzero(paper.violation == 0)
     if feasible.size:
@@ -202,7 +206,7 @@ def shape_front(
     order = np.lexsort((F[:, 1], F[:, 0]))
     keep = order[front_mask(F[order], cv[order])]
     F, cv = F[keep], cv[keep]
-    choice = fuzzy_select(F, cv)
+    choice = select(F, cv, Selection() if selection is None else selection)
     ok = cv == 0
     return ShapeFront(
         members=tuple(members[i] for i in keep),
@@ -212,6 +216,7 @@ def shape_front(
         clearance=clearance[keep],
         membership=choice.membership,
         selected=choice.index,
+        selection_met=choice.met,
         hypervolume=float(hypervolume_2d(F[ok], problem.reference_point)) if ok.any() else 0.0,
         min_time=min((f[0].duration for f in found), default=float("nan")),
         paper_min_time=(
