@@ -37,7 +37,7 @@ from hybridplan.io.scenario import load_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 RATE = 100.0  # Hz: a coarse grid keeps the CSV small
-OUTPUTS = ("result.json", "trajectory.csv", "front.png", "joints.png")
+OUTPUTS = ("result.json", "trajectory.csv", "joint_trajectory.json", "front.png", "joints.png")
 
 VIA_DEG = [
     [-10, 20, 15, 150, 30, 120],
@@ -180,6 +180,7 @@ def test_plan_writes_the_outputs(planned):
     for name in OUTPUTS:
         assert (planned.out / name).is_file(), name
     assert not (planned.out / "clearance.png").exists()  # no obstacles
+    assert not (planned.out / "scene.png").exists()
     for name in ("front.png", "joints.png"):
         assert_png(planned.out / name)
     data = planned.result()
@@ -189,6 +190,36 @@ def test_plan_writes_the_outputs(planned):
     assert 0 <= data["selected"] < len(data["front"]["objectives"])
     assert data["versions"]["hybridplan"] == hp.__version__
     assert len(data["refinements"]) == 1  # refine = "selected" in the file
+
+
+def test_joint_trajectory_json_is_the_ros_layout_of_the_plan(planned, scenes, tmp_path):
+    message = json.loads((planned.out / "joint_trajectory.json").read_text())
+    data = planned.result()
+    assert message["joint_names"] == data["trajectory"]["joint_names"]
+    points = message["points"]
+    t = np.array(
+        [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in points]
+    )
+    q = np.array([p["positions"] for p in points])
+    qd = np.array([p["velocities"] for p in points])
+    # Every 1 / RATE s from 0, the last at the duration (to the nanosecond); SI and radians.
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    np.testing.assert_allclose(np.diff(t)[:-1], 1.0 / RATE, atol=1e-9)
+    T = np.array(data["front"]["objectives"])[data["selected"], 0]
+    assert t[-1] == pytest.approx(T, abs=1e-9)
+    via = np.deg2rad(VIA_DEG)
+    np.testing.assert_allclose(q[0], via[0], atol=1e-12)
+    np.testing.assert_allclose(q[-1], via[-1], atol=1e-7)
+    # The velocities are the positions' rate: central differences agree.
+    central = (q[2:] - q[:-2]) / (t[2:] - t[:-2])[:, None]
+    scale = np.abs(qd).max()
+    np.testing.assert_allclose(central, qd[1:-1], atol=2e-3 * scale)
+    # ROS 1's duration fields on request.
+    args = ["plan", str(scenes["none"]), "--out", str(tmp_path), "--rate", "10", "--quiet"]
+    run = run_main(*args, "--ros1", "--no-figures")
+    assert run.code == 0, run.stderr
+    first = json.loads((tmp_path / "joint_trajectory.json").read_text())["points"][-1]
+    assert set(first["time_from_start"]) == {"secs", "nsecs"}
 
 
 def test_summary_names_the_scenario_and_the_files(planned):
@@ -239,7 +270,8 @@ def test_no_figures_writes_the_data_files_only(scenes, tmp_path):
     args = ["plan", str(scenes["sphere"]), "--out", str(tmp_path), "--rate", "20"]
     run = run_main(*args, "--no-figures")
     assert run.code == 0, run.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json", "trajectory.csv"]
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert written == ["joint_trajectory.json", "result.json", "trajectory.csv"]
     assert "png" not in run.stdout  # the summary lists what was written
 
 
@@ -276,7 +308,7 @@ def test_no_refine_skips_the_refinement(scenes, tmp_path):
 def test_obstacles_add_the_clearance_plot(scenes, tmp_path):
     run = run_main("plan", str(scenes["sphere"]), "--out", str(tmp_path), "--rate", "10", "--quiet")
     assert run.code == 0, run.stderr
-    for name in ("front.png", "joints.png", "clearance.png"):
+    for name in ("front.png", "joints.png", "clearance.png", "scene.png"):
         assert_png(tmp_path / name)
     data = run.result()
     # margin 0: the selected member's certified clearance is a finite non-negative distance (m).

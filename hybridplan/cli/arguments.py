@@ -24,6 +24,7 @@ class RunOptions:
     refine: bool = True
     select: Selection | None = None
     rate: float = 1000.0
+    ros1: bool = False
     quiet: bool = False
     figures: bool = True
     max_rows: int = MAX_CSV_ROWS
@@ -35,6 +36,7 @@ class RunOptions:
             refine=not args.no_refine,
             select=args.select,
             rate=args.rate,
+            ros1=args.ros1,
             quiet=args.quiet,
             figures=not args.no_figures,
             max_rows=args.max_rows,
@@ -152,7 +154,13 @@ def parser() -> argparse.ArgumentParser:
             "--rate",
             type=_positive("a positive, finite rate in Hz"),
             default=1000.0,
-            help="trajectory.csv sample rate (Hz, 1000)",
+            help="trajectory.csv and joint_trajectory.json sample rate (Hz, 1000)",
+        )
+        sub.add_argument(
+            "--ros1",
+            action="store_true",
+            help="joint_trajectory.json with ROS 1 durations (secs, nsecs) instead of ROS 2's "
+            "(sec, nanosec)",
         )
         sub.add_argument(
             "--max-rows",

@@ -160,6 +160,7 @@ def _finish(scene: _Scene, task: TaskResult, out: Path, options: RunOptions) -> 
             options.rate,
             options.figures,
             options.max_rows,
+            options.ros1,
         )
     except (OSError, HybridplanError) as error:
         scene.status = SceneStatus.ERROR

@@ -125,6 +125,15 @@ def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
                 ),
             )
         )
+        robot = result.inputs.robot
+        items.append(
+            (
+                "scene.png",
+                lambda: plotting.plot_path_3d(
+                    robot, robot.links, [(result.trajectory, "selected")], result.inputs.obstacles
+                ),
+            )
+        )
     for name, make in items:
         plotting.save_figure(make(), folder.file(name))
 
@@ -177,10 +186,12 @@ def write_outputs(
     rate: float,
     figures: bool = True,
     max_rows: int = export.MAX_CSV_ROWS,
+    ros1: bool = False,
 ) -> list[Path]:
-    """Write ``result.json``, ``trajectory.csv`` (at ``rate`` Hz) and, with ``figures``, the PNG
-    plots of a plan of ``scenario`` into the folder ``out`` (created if missing), all of them
-    complete or none; return the paths written."""
+    """Write ``result.json``, ``trajectory.csv`` and ``joint_trajectory.json`` (the ROS
+    ``JointTrajectory`` layout, ROS 2 durations unless ``ros1``; both at ``rate`` Hz) and, with
+    ``figures``, the PNG plots of a plan of ``scenario`` into the folder ``out`` (created if
+    missing), all of them complete or none; return the paths written."""
     folder = out if isinstance(out, OutputFolder) else OutputFolder(out)
     with folder:
         names = scenario.joint_names
@@ -190,6 +201,14 @@ def write_outputs(
         try:
             csv = folder.file("trajectory.csv")
             export.write_csv(csv, result.trajectory, rate, units, names, max_rows)
+            export.write_joint_trajectory(
+                folder.file("joint_trajectory.json"),
+                result.trajectory,
+                names,
+                1.0 / rate,
+                max_rows,
+                ros1,
+            )
             if figures:
                 _figures(result, folder, units == "deg")
             export.write_result_json(folder.file("result.json"), result, names)
@@ -217,7 +236,13 @@ def run(scenario: Scenario, out: Path, options: RunOptions | None = None) -> int
     with OutputFolder(out) as folder:  # checked, and held, before the plan starts
         result = _plan(scenario, options.quiet)
         written = write_outputs(
-            scenario, result, folder, options.rate, options.figures, options.max_rows
+            scenario,
+            result,
+            folder,
+            options.rate,
+            options.figures,
+            options.max_rows,
+            options.ros1,
         )
     if not result.success:
         complain(f"{scenario.name}: {result.message}")

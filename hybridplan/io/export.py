@@ -4,7 +4,8 @@ Everything here stays at the edge of the package: it reads a :class:`ViaPointSpl
 :class:`PlanResult` and returns built-in Python types (or writes files), nothing imports it back.
 Units are SI with radians, except where ``units="deg"`` asks for degrees explicitly.
 
-- :func:`joint_trajectory`: the layout of ROS ``trajectory_msgs/JointTrajectory`` as a dict.
+- :func:`joint_trajectory` / :func:`write_joint_trajectory`: the layout of ROS
+  ``trajectory_msgs/JointTrajectory`` as a dict (ROS 2 durations, or ROS 1's) or a JSON file.
 - :func:`samples_table` / :func:`write_csv`: time, position, velocity, acceleration and jerk on a
   uniform grid.
 - :func:`result_dict` / :func:`write_result_json`: the front, the selection, the metrics, the
@@ -47,6 +48,7 @@ __all__ = [
     "trajectory_dict",
     "trajectory_from_dict",
     "versions",
+    "write_joint_trajectory",
     "write_csv",
     "write_result_json",
 ]
@@ -108,6 +110,7 @@ def joint_trajectory(
     joint_names: Sequence[str],
     dt: float = 0.01,
     max_points: int = MAX_CSV_ROWS,
+    ros1: bool = False,
 ) -> dict:
     """The trajectory in the layout of ROS ``trajectory_msgs/JointTrajectory``, as plain types.
 
@@ -120,6 +123,9 @@ def joint_trajectory(
         Spacing of the points (s), at least 1 ns.
     max_points : int
         The most points the message may have (:class:`InvalidInput` beyond, before sampling).
+    ros1 : bool
+        ROS 1's duration fields (``secs``, ``nsecs``) instead of ROS 2's (``sec``,
+        ``nanosec``).
 
     Returns
     -------
@@ -133,6 +139,9 @@ def joint_trajectory(
         conditions fix is still at its end value to within rounding). The header is left out:
         stamping it is the publisher's job.
     """
+    if not isinstance(ros1, bool):
+        raise InvalidInput(f"ros1 must be True or False, got {ros1!r}")
+    seconds, nanoseconds = ("secs", "nsecs") if ros1 else ("sec", "nanosec")
     dt = _positive("dt", dt, "s")
     if dt < 1.0 / _NS_PER_S:
         raise InvalidInput(f"dt must be at least 1e-9 s (time_from_start resolution), got {dt}")
@@ -155,7 +164,7 @@ def joint_trajectory(
             "velocities": qd[k].tolist(),
             "accelerations": qdd[k].tolist(),
             "effort": [],
-            "time_from_start": {"sec": ns // _NS_PER_S, "nanosec": ns % _NS_PER_S},
+            "time_from_start": {seconds: ns // _NS_PER_S, nanoseconds: ns % _NS_PER_S},
         }
         for k, ns in enumerate(stamps)
     ]
@@ -466,6 +475,21 @@ def _diagnosis_dict(diagnosis: Diagnosis) -> dict:
     out["advice"] = [a.name for a in diagnosis.advice]
     out["advice_text"] = [a.value for a in diagnosis.advice]
     return out
+
+
+def write_joint_trajectory(
+    path: str | os.PathLike[str],
+    trajectory: Trajectory,
+    joint_names: Sequence[str],
+    dt: float = 0.01,
+    max_points: int = MAX_CSV_ROWS,
+    ros1: bool = False,
+) -> Path:
+    """Write :func:`joint_trajectory` as strict JSON (indented) and return the path."""
+    path = Path(path)
+    data = joint_trajectory(trajectory, joint_names, dt, max_points, ros1)
+    path.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    return path
 
 
 def write_result_json(

@@ -22,7 +22,15 @@ from types import TracebackType
 from ..errors import InvalidInput, OutputFailed
 
 # What a plan writes; nothing else in the folder is touched.
-PLAN_FILES = ("trajectory.csv", "front.png", "joints.png", "clearance.png", "result.json")
+PLAN_FILES = (
+    "trajectory.csv",
+    "joint_trajectory.json",
+    "front.png",
+    "joints.png",
+    "clearance.png",
+    "scene.png",
+    "result.json",
+)
 
 
 class OutputFolder:
