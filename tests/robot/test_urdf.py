@@ -10,6 +10,7 @@ import pytest
 import hybridplan as hp
 from hybridplan.collision import CollisionChecker
 from hybridplan.errors import InvalidInput
+from hybridplan.io import export
 from hybridplan.io.scenario import load_scenario
 from hybridplan.robot import ARMS, example_robot, ur5
 from hybridplan.robot.catalogue import arm_files, example_robot_data
@@ -262,3 +263,65 @@ def test_scenario_robot_lock_and_srdf(tmp_path):
         load(f'urdf = "{urdf}"\nlock = {{ panda_joint9 = 0.0 }}')
     with pytest.raises(InvalidInput, match=r"robot\.srdf: file not found"):
         load(f'urdf = "{urdf}"\nsrdf = "missing.srdf"')
+
+
+def coal_obstacle(part) -> tuple[object, coal.Transform3s]:
+    """A coal shape and its pose from an obstacle's parameters."""
+    if isinstance(part, hp.Sphere):
+        return coal.Sphere(part.radius), coal.Transform3s(np.eye(3), np.asarray(part.center))
+    assert isinstance(part, hp.Box)
+    return coal.Box(*part.size), coal.Transform3s(part.rotation, np.asarray(part.center))
+
+
+@pytest.mark.parametrize("name", ["panda_table", "xarm7_table", "kinova_table"])
+def test_real_arm_scenes_plan_certified_and_pass_an_independent_check(name, tmp_path):
+    scenario = load_scenario(f"examples/scenarios/{name}.toml")
+    robot, limits = scenario.robot, scenario.limits
+    swarm = hp.SwarmConfig(size=30, iterations=15, repository=30)
+    config = hp.PlannerConfig(seed=0, swarm=swarm)
+    result = hp.plan(**{**scenario.plan_arguments(), "config": config})
+    assert result.success and np.all(result.front.clearance >= 0.0)
+    # The CSV, read back, checked by finite differences: the via-points met, every derivative
+    # within its limit (a difference quotient is an average of the derivative it stands for).
+    rate = 1000.0
+    csv_path = tmp_path / "trajectory.csv"
+    export.write_csv(csv_path, result.trajectory, rate, "rad", robot.joint_names)
+    rows = np.loadtxt(csv_path, delimiter=",", skiprows=1)
+    t, q = rows[:, 0], rows[:, 1 : 1 + robot.dof]
+    via = scenario.via
+    dt = 1.0 / rate
+    np.testing.assert_allclose(np.diff(t)[:-1], dt, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(q[0], via[0], atol=1e-12)
+    np.testing.assert_allclose(q[-1], via[-1], atol=1e-9)
+    for target in via[1:-1]:  # passed within half a sample step at full speed
+        assert np.abs(q - target).max(axis=1).min() <= 0.5 * dt * limits.velocity.max()
+    uniform = slice(None, -1)  # the last step may be shorter than dt
+    qd = np.diff(q[uniform], axis=0) / dt
+    qdd = np.diff(q[uniform], 2, axis=0) / dt**2
+    qddd = np.diff(q[uniform], 3, axis=0) / dt**3
+    for value, limit in ((qd, limits.velocity), (qdd, limits.acceleration), (qddd, limits.jerk)):
+        assert np.all(np.abs(value) <= limit * (1 + 1e-6) + 1e-9)
+    assert np.abs(qd).max(axis=0).max() > 0.1 * limits.velocity.min()  # not a trivial motion
+    # The clearance between the URDF's own collision meshes and the obstacles, densely sampled,
+    # is never below the certified clearance of the boxes enclosing them.
+    urdf, _ = arm_files(robot.name)
+    geometry = pin.buildGeomFromUrdf(
+        robot.model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(example_robot_data())]
+    )
+    data, gdata = robot.model.createData(), geometry.createData()
+    moving = [i for i, g in enumerate(geometry.geometryObjects) if g.parentJoint > 0]
+    obstacles = [coal_obstacle(p) for p in scenario.obstacles]
+    request, closest = coal.DistanceRequest(), np.inf
+    for qk in result.trajectory(np.linspace(0.0, result.trajectory.duration, 400)):
+        pin.updateGeometryPlacements(
+            robot.model, data, geometry, gdata, robot.pinocchio_configuration(qk)
+        )
+        for i in moving:
+            shape = geometry.geometryObjects[i].geometry
+            pose = coal.Transform3s(gdata.oMg[i].rotation, gdata.oMg[i].translation)
+            for obstacle, where in obstacles:
+                found = coal.DistanceResult()
+                coal.distance(shape, pose, obstacle, where, request, found)
+                closest = min(closest, found.min_distance)
+    assert closest >= result.clearance - 1e-9
+    assert closest < 0.1  # the obstacles are in the way: the arm passes within 10 cm
