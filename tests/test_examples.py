@@ -264,6 +264,40 @@ def test_plot_joints_values_and_units(result):
     assert _lines(plotting.plot_joints(traj, without_position, order=0), "limit") == []
 
 
+def test_limits_far_beyond_the_motion_stay_off_the_axis_and_are_noted(result):
+    traj = result.trajectory
+    roomy = hp.Limits(LIMITS.velocity, LIMITS.acceleration, 1000.0 * LIMITS.jerk)
+    names = [f"j{i}" for i in range(traj.dof)]
+    fig = plotting.plot_joints(traj, roomy, order=3, joint_names=names)
+    ax = fig.axes[0]
+    low, high = ax.get_ylim()
+    curves = np.concatenate([line.get_ydata() for line in _lines(fig, "joint")])
+    # The axis spans the curves, not the limits 1000 times farther out.
+    assert low <= curves.min() and high >= curves.max()
+    assert high - low < 1.2 * (curves.max() - curves.min())
+    assert len(_lines(fig, "limit")) == 2 * traj.dof  # drawn, off the axis
+    (note,) = [t for t in ax.texts if t.get_gid() == "limit-note"]
+    use = np.max(np.abs(traj.sample(0.01).jerk).max(axis=0) / roomy.jerk)
+    assert f"{100 * use:.2g} %" in note.get_text()
+    assert [line.get_label() for line in _lines(fig, "joint")] == names
+    # Limits the motion reaches stay in view, with no note.
+    fig = plotting.plot_joints(traj, LIMITS, order=3)
+    assert not [t for t in fig.axes[0].texts if t.get_gid() == "limit-note"]
+
+
+def test_a_prismatic_joint_is_plotted_in_metres(result):
+    traj = result.trajectory
+    flags = [True] + [False] * (traj.dof - 1)
+    fig = plotting.plot_joints(traj, order=1, deg=True, prismatic=flags, dt=0.05)
+    first, second = _lines(fig, "joint")[:2]
+    t = np.asarray(first.get_xdata())
+    np.testing.assert_allclose(first.get_ydata(), traj(t, 1)[:, 0])  # as given, m/s
+    np.testing.assert_allclose(second.get_ydata(), np.rad2deg(traj(t, 1)[:, 1]))
+    assert "prismatic m/s" in fig.axes[0].get_ylabel()
+    with pytest.raises(InvalidInput, match="one flag per joint"):
+        plotting.plot_joints(traj, order=1, prismatic=[True])
+
+
 def test_plot_joints_rejects_bad_input(result):
     with pytest.raises(InvalidInput, match="order"):
         plotting.plot_joints(result.trajectory, order=4)

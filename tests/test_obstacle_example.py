@@ -250,6 +250,17 @@ def test_plot_clearance_curves_margin_and_certificate(scene_a):
     np.testing.assert_allclose(curves[0].get_ydata()[::20], expected)
     assert "(mm)" in fig.axes[0].get_ylabel()
 
+    # The minimum's label names the pair closest there (found here pair by pair).
+    (low,) = [a for a in _artists(fig, "minimum", 0) if a.get_color() == curves[0].get_color()]
+    q = result.trajectory(np.array([low.get_xdata()[0]]))[0]
+    table = [
+        [checker.pair(q, b, o).distance for o in range(len(checker.parts))]
+        for b in range(len(checker.links))
+    ]
+    b, o = np.unravel_index(np.argmin(table), np.shape(table))
+    name = f"{checker.links[b].name!r}, obstacle {int(checker.owner[o])})"
+    assert low.get_label().endswith(name)
+
     fig = plotting.plot_clearance(checker, pair, certified=[None, 0.0], samples=50)
     (mark,) = _artists(fig, "certified")
     assert mark.get_color() == curves[1].get_color()

@@ -95,7 +95,10 @@ class _Progress:
                 bar.close()
 
 
-def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
+def _figures(result: PlanResult, folder: OutputFolder, scenario: Scenario) -> None:
+    # Angles in the scenario's unit, a prismatic joint in metres, each joint by its name.
+    deg = scenario.units == "deg"
+    robot = result.inputs.robot
     items: list[tuple[str, Callable[[], Figure]]] = [
         (
             "front.png",
@@ -108,7 +111,11 @@ def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
         (
             "joints.png",
             lambda: plotting.plot_joint_kinematics(
-                result.trajectory, result.inputs.limits, deg=deg
+                result.trajectory,
+                result.inputs.limits,
+                deg=deg,
+                joint_names=scenario.joint_names,
+                prismatic=robot.prismatic.tolist(),
             ),
         ),
     ]
@@ -125,7 +132,6 @@ def _figures(result: PlanResult, folder: OutputFolder, deg: bool) -> None:
                 ),
             )
         )
-        robot = result.inputs.robot
         items.append(
             (
                 "scene.png",
@@ -210,7 +216,7 @@ def write_outputs(
                 ros1,
             )
             if figures:
-                _figures(result, folder, units == "deg")
+                _figures(result, folder, scenario)
             export.write_result_json(folder.file("result.json"), result, names)
         except OSError as error:  # a full disk: what was staged goes, the earlier files stay
             raise OutputFailed(

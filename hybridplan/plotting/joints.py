@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,6 +42,8 @@ def plot_joints(
     order: int = 0,
     deg: bool = True,
     dt: float = 0.01,
+    joint_names: Sequence[str] | None = None,
+    prismatic: Sequence[bool] | None = None,
 ) -> Figure:
     """Every joint's angle, velocity, acceleration or jerk over time (paper Figs. 7-10).
 
@@ -57,6 +60,14 @@ def plot_joints(
         Show degrees instead of radians.
     dt : float
         Sampling step in seconds (the end time is always included).
+    joint_names : sequence of str, optional
+        Legend labels (for example ``Robot.joint_names``); ``joint 1`` ... by default.
+    prismatic : sequence of bool, optional
+        Which joints are prismatic (``Robot.prismatic``): shown in metres whatever ``deg``.
+
+    The axis spans the curves. Limits far beyond them (a jerk limit the motion uses a
+    fraction of) stay off the axis, and a note in the panel says how much of its limit the
+    motion uses, so the curves are not squashed flat.
     """
     check_trajectory("trajectory", trajectory)
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= 3:
@@ -71,14 +82,35 @@ def plot_joints(
                 f"limits are given for {limits.dof} joints but the trajectory has "
                 f"{trajectory.dof} joints"
             )
+    labels = _joint_labels(joint_names, prismatic, trajectory.dof)
     samples = trajectory.sample(dt)
     fig = figure(9.0, 5.0)
     ax = fig.add_subplot()
-    handles = _draw_joint_order(ax, trajectory, samples, limits, order, deg)
+    handles = _draw_joint_order(ax, trajectory, samples, limits, order, deg, labels)
     name = ORDER_NAMES[order]
     ax.set_title(f"Joint {name}, T = {trajectory.duration:.3f} s")
     ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="small")
     return fig
+
+
+def _joint_labels(
+    names: Sequence[str] | None, prismatic: Sequence[bool] | None, dof: int
+) -> tuple[list[str], np.ndarray]:
+    """The legend labels and the prismatic flags ``(dof,)``, checked."""
+    if names is None:
+        labels = [f"joint {j + 1}" for j in range(dof)]
+    else:
+        labels = [str(n) for n in names]
+        if len(labels) != dof:
+            raise InvalidInput(f"joint_names has {len(labels)} names for {dof} joints")
+    flags = np.zeros(dof, bool) if prismatic is None else np.asarray(prismatic, dtype=bool)
+    if flags.shape != (dof,):
+        raise InvalidInput(f"prismatic must have one flag per joint ({dof}), got {flags.shape}")
+    return labels, flags
+
+
+# A limit stays on the axis when the motion reaches at least this fraction of it.
+_SHOWN_FROM = 0.25
 
 
 def _draw_joint_order(
@@ -88,22 +120,28 @@ def _draw_joint_order(
     limits: Limits | None,
     order: int,
     deg: bool,
+    labels: tuple[list[str], np.ndarray],
 ) -> list:
     """Draw derivative ``order`` of every joint, its limits and the knot times on ``ax``;
     returns the legend handles (the joints, then proxies for the dashed and dotted lines)."""
     from matplotlib.lines import Line2D
 
-    k = angle_factor(deg)
-    unit = (DEG_UNITS if deg else SI_UNITS)[order]
+    names, prismatic = labels
+    # Per joint: angles in degrees when asked, a prismatic joint's positions in metres.
+    k = np.where(prismatic, 1.0, angle_factor(deg))
+    units = DEG_UNITS if deg else SI_UNITS
+    unit = units[order]
+    if prismatic.any():
+        unit = f"{unit}; prismatic m{SI_UNITS[order].removeprefix('rad')}"
     name = ORDER_NAMES[order]
     values = (samples.position, samples.velocity, samples.acceleration, samples.jerk)[order] * k
     for j in range(trajectory.dof):
-        ax.plot(samples.t, values[:, j], lw=1.5, color=f"C{j}", gid="joint", label=f"joint {j + 1}")
+        ax.plot(samples.t, values[:, j], lw=1.5, color=f"C{j}", gid="joint", label=names[j])
     if order == 0:
         for j in range(trajectory.dof):
             ax.plot(
                 trajectory.via_times,
-                trajectory.via[:, j] * k,
+                trajectory.via[:, j] * k[j],
                 "o",
                 ms=5,
                 mfc="none",
@@ -115,11 +153,39 @@ def _draw_joint_order(
     low, high = float(values.min()), float(values.max())
     band = None if limits is None else _limit_band(limits, order)
     if band is not None:
-        lower, upper = band
+        lower, upper = band[0] * k, band[1] * k
         for j in range(trajectory.dof):
             for value in (lower[j], upper[j]):
-                ax.axhline(value * k, ls="--", lw=1, color=f"C{j}", alpha=0.8, gid="limit")
-        low, high = min(low, float(lower.min()) * k), max(high, float(upper.max()) * k)
+                if np.isfinite(value):
+                    ax.axhline(value, ls="--", lw=1, color=f"C{j}", alpha=0.8, gid="limit")
+        if order == 0:
+            span = max(high - low, 1e-12)
+            finite = np.isfinite(lower) & np.isfinite(upper)
+            shown = bool(np.all(high - lower[finite] <= 2 * span)) and bool(
+                np.all(upper[finite] - low <= 2 * span)
+            )
+            note = "position limits beyond the axis"
+        else:
+            use = float(np.max(np.abs(values).max(axis=0) / upper))
+            shown = use >= _SHOWN_FROM
+            note = f"limits beyond the axis: the motion uses {100 * use:.2g} % of them"
+        if shown:
+            finite = np.isfinite(lower) & np.isfinite(upper)
+            if finite.any():
+                low = min(low, float(lower[finite].min()))
+                high = max(high, float(upper[finite].max()))
+        else:
+            ax.text(
+                0.99,
+                0.97,
+                note,
+                transform=ax.transAxes,
+                ha="right",
+                va="top",
+                fontsize="small",
+                color="0.3",
+                gid="limit-note",
+            )
         # A neutral proxy: the lines themselves are in each joint's colour.
         handles.append(Line2D([], [], ls="--", lw=1, color="0.4", label="limits (joint colour)"))
     for t in trajectory.via_times:
@@ -145,6 +211,8 @@ def plot_joint_kinematics(
     limits: Limits | None = None,
     deg: bool = True,
     dt: float = 0.01,
+    joint_names: Sequence[str] | None = None,
+    prismatic: Sequence[bool] | None = None,
 ) -> Figure:
     """Joint angle, velocity, acceleration and jerk in a 2x2 grid (paper Figs. 13-16 together).
 
@@ -161,15 +229,18 @@ def plot_joint_kinematics(
         Show degrees instead of radians.
     dt : float
         Sampling step in seconds.
+    joint_names, prismatic : optional
+        Legend labels and the prismatic joints (metres), as for :func:`plot_joints`.
     """
     trajectory = check_trajectory("trajectory", trajectory)
     limits = check_limits(limits, trajectory.dof)
+    labels = _joint_labels(joint_names, prismatic, trajectory.dof)
     samples = trajectory.sample(dt)
     fig = figure(12.0, 7.5)
     axes = fig.subplots(2, 2, sharex=True)
     handles: list = []
     for order, ax in enumerate(axes.ravel()):
-        handles = _draw_joint_order(ax, trajectory, samples, limits, order, deg)
+        handles = _draw_joint_order(ax, trajectory, samples, limits, order, deg, labels)
         ax.set_title(f"joint {ORDER_NAMES[order]}")
     for ax in axes[0]:
         ax.set_xlabel("")

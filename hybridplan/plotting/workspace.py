@@ -375,8 +375,10 @@ def plot_clearance(
     samples : int
         Samples per trajectory, >= 2.
 
-    Distances are shown in mm. Artists carry the gids ``"clearance"``, ``"minimum"``,
-    ``"certified"``, ``"margin"`` and ``"collision-zone"``; both panels draw the same ones.
+    Distances are shown in mm; each sampled minimum's label names its link box and obstacle
+    (0-based, its index in the checker's obstacle list). Artists carry the gids
+    ``"clearance"``, ``"minimum"``, ``"certified"``, ``"margin"`` and ``"collision-zone"``; both
+    panels draw the same ones.
     """
     if not isinstance(checker, CollisionChecker):
         raise InvalidInput(
@@ -400,10 +402,16 @@ def plot_clearance(
             f"entry per trajectory ({len(items)}), got {certified!r:.80}"
         )
 
-    curves = []
+    curves, closest = [], []
     for trajectory, label in items:
         t = np.linspace(0.0, trajectory.duration, int(samples))
-        curves.append((t, checker.distances(trajectory(t)).distance * 1e3, label))
+        found = checker.distances(trajectory(t))
+        curves.append((t, found.distance * 1e3, label))
+        k = int(np.argmin(found.distance))
+        # The pair at the sampled minimum: the link box, and the obstacle by its index in the
+        # caller's list (0-based, as everywhere else).
+        box = checker.links[int(found.link[k])]
+        closest.append(f"{box.name!r}, obstacle {int(checker.owner[int(found.obstacle[k])])}")
     lowest = min(float(d.min()) for _, d, _ in curves)
     for c in marks:
         if c is not None:
@@ -428,7 +436,7 @@ def plot_clearance(
             gid="margin",
             label=f"margin {1e3 * margin:g} mm",
         )
-        for i, ((t, d, label), mark) in enumerate(zip(curves, marks)):
+        for i, ((t, d, label), mark, pair) in enumerate(zip(curves, marks, closest)):
             color = f"C{i}"
             ax.plot(t, d, lw=1.5, color=color, gid="clearance", label=label)
             k = int(np.argmin(d))
@@ -440,7 +448,7 @@ def plot_clearance(
                 color=color,
                 mec="k",
                 gid="minimum",
-                label=f"  sampled minimum {d[k]:.1f} mm at t = {t[k]:.2f} s",
+                label=f"  sampled minimum {d[k]:.1f} mm at t = {t[k]:.2f} s ({pair})",
             )
             if mark is not None:
                 ax.axhline(
