@@ -66,8 +66,9 @@ def test_the_table_covers_every_setting():
     for cls in PREFIX:
         listed = {name for owner, name, *_ in SETTINGS if owner is cls}
         # Checked apart: nested configurations, bounds pairs, the tolerance's shapes
-        # (tests/optimize/test_shape.py).
+        # (tests/optimize/test_shape.py), the selection rule (tests/optimize/test_selection.py).
         own = {f.name for f in fields(cls)} - {"swarm", "interval_bounds", "refine", "shape"}
+        own -= {"select"}
         if cls is hp.ShapeConfig:
             own -= {"tolerance"}
         assert listed == own, cls
