@@ -1,20 +1,21 @@
 """The ``hybridplan`` command: plan a scenario file, many at once, or the paper benchmark.
 
     hybridplan plan SCENE.toml --out DIR [--seed N] [--no-refine] [--select RULE] [--rate HZ]
-                    [--ros1] [--max-rows N] [--quiet] [--no-figures]
+                    [--ros1] [--html] [--max-rows N] [--quiet] [--no-figures]
     hybridplan plan-many SCENE.toml... --out DIR [--scheduler ADDRESS | --workers N]
                          [--connect-timeout SECONDS] [--seed N] [--no-refine] [--select RULE]
-                         [--rate HZ] [--ros1] [--max-rows N] [--quiet] [--no-figures]
+                         [--rate HZ] [--ros1] [--html] [--max-rows N] [--quiet] [--no-figures]
     hybridplan demo --out DIR [--seed N] [--no-refine] [--select RULE] [--rate HZ] [--ros1]
-                    [--max-rows N] [--quiet] [--no-figures]
+                    [--html] [--max-rows N] [--quiet] [--no-figures]
 
 ``plan`` and ``demo`` write ``result.json`` (the front, the selection, metrics, timings, solver
 statuses, versions), ``trajectory.csv`` (t and q, qd, qdd, qddd per joint at the rate, in the
 scenario's angle units; radians for an arm with a prismatic joint), ``joint_trajectory.json``
 (the ROS ``trajectory_msgs/JointTrajectory`` layout at the rate, SI; ROS 2 durations, ROS 1's
 with ``--ros1``) and PNG plots (the front, the joints with their limits; with obstacles the
-clearance and ``scene.png``, the arm, its path and the obstacles in 3-D), all of them complete
-or none (:mod:`hybridplan.io.outputs`). Exit code 0 on success, 1 when no
+clearance and ``scene.png``, the arm, its path and the obstacles in 3-D) and, with ``--html``,
+``animation.html`` (the motion in 3-D with a time slider, one self-contained page), all of them
+complete or none (:mod:`hybridplan.io.outputs`). Exit code 0 on success, 1 when no
 feasible trajectory exists or the outputs could not be written (a full disk), 2 for an invalid
 scenario, option or output folder, 130 when interrupted (Ctrl-C), each failure with a one-line
 reason on stderr.

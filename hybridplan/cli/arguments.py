@@ -25,6 +25,7 @@ class RunOptions:
     select: Selection | None = None
     rate: float = 1000.0
     ros1: bool = False
+    html: bool = False
     quiet: bool = False
     figures: bool = True
     max_rows: int = MAX_CSV_ROWS
@@ -37,6 +38,7 @@ class RunOptions:
             select=args.select,
             rate=args.rate,
             ros1=args.ros1,
+            html=args.html,
             quiet=args.quiet,
             figures=not args.no_figures,
             max_rows=args.max_rows,
@@ -169,6 +171,12 @@ def parser() -> argparse.ArgumentParser:
             metavar="N",
             help="the most rows trajectory.csv may have, checked before planning against the "
             f"longest motion the interval bounds allow (default {MAX_CSV_ROWS:,})",
+        )
+        sub.add_argument(
+            "--html",
+            action="store_true",
+            help="also write animation.html: the motion in 3-D with a time slider (one "
+            "self-contained page, about 5 MB)",
         )
         sub.add_argument("--quiet", action="store_true", help="no progress and no summary")
         sub.add_argument(

@@ -161,6 +161,7 @@ def _finish(scene: _Scene, task: TaskResult, out: Path, options: RunOptions) -> 
             options.figures,
             options.max_rows,
             options.ros1,
+            options.html,
         )
     except (OSError, HybridplanError) as error:
         scene.status = SceneStatus.ERROR

@@ -193,11 +193,13 @@ def write_outputs(
     figures: bool = True,
     max_rows: int = export.MAX_CSV_ROWS,
     ros1: bool = False,
+    html: bool = False,
 ) -> list[Path]:
     """Write ``result.json``, ``trajectory.csv`` and ``joint_trajectory.json`` (the ROS
     ``JointTrajectory`` layout, ROS 2 durations unless ``ros1``; both at ``rate`` Hz) and, with
-    ``figures``, the PNG plots of a plan of ``scenario`` into the folder ``out`` (created if
-    missing), all of them complete or none; return the paths written."""
+    ``figures``, the PNG plots and, with ``html``, ``animation.html`` (the motion in 3-D,
+    :func:`hybridplan.plotting.write_animation`) of a plan of ``scenario`` into the folder
+    ``out`` (created if missing), all of them complete or none; return the paths written."""
     folder = out if isinstance(out, OutputFolder) else OutputFolder(out)
     with folder:
         names = scenario.joint_names
@@ -217,6 +219,14 @@ def write_outputs(
             )
             if figures:
                 _figures(result, folder, scenario)
+            if html:
+                plotting.write_animation(
+                    folder.file("animation.html"),
+                    result.inputs.robot,
+                    result.trajectory,
+                    result.inputs.obstacles,
+                    title=f"{scenario.name}: T = {result.trajectory.duration:.3f} s",
+                )
             export.write_result_json(folder.file("result.json"), result, names)
         except OSError as error:  # a full disk: what was staged goes, the earlier files stay
             raise OutputFailed(
@@ -249,6 +259,7 @@ def run(scenario: Scenario, out: Path, options: RunOptions | None = None) -> int
             options.figures,
             options.max_rows,
             options.ros1,
+            options.html,
         )
     if not result.success:
         complain(f"{scenario.name}: {result.message}")

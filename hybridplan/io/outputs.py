@@ -29,6 +29,7 @@ PLAN_FILES = (
     "joints.png",
     "clearance.png",
     "scene.png",
+    "animation.html",
     "result.json",
 )
 

@@ -19,9 +19,11 @@ Lines carry a ``gid`` so callers and tests can tell them apart without looking a
   memberships, relative gaps, the swarm's history.
 - :mod:`.joints`: joint positions and derivatives against their limits.
 - :mod:`.workspace`: the tool path, the arm among the obstacles, the clearance over time.
+- :mod:`.animation`: the motion as a self-contained HTML page (plotly, not matplotlib).
 """
 
 from ._common import save_figure
+from .animation import animation_figure, write_animation
 from .fronts import (
     plot_front,
     plot_history,
@@ -34,6 +36,7 @@ from .joints import plot_joint_kinematics, plot_joints
 from .workspace import plot_cartesian, plot_clearance, plot_path_3d
 
 __all__ = [
+    "animation_figure",
     "plot_cartesian",
     "plot_clearance",
     "plot_front",
@@ -46,4 +49,5 @@ __all__ = [
     "plot_relative_gaps",
     "plot_shape_front",
     "save_figure",
+    "write_animation",
 ]
