@@ -76,7 +76,7 @@ def instrumented(profile: Profile):
         (exchange.ExchangeLoop, "_distance_set", "refine: distance working set"),
         (nlp.EpsilonNLP, "build", "refine: NLP build"),
         (nlp.RoundSolver, "__call__", "refine: Ipopt solve"),
-        (front, "fuzzy_select", "selection and metrics"),
+        (front, "select", "selection and metrics"),
     ]
     phases = [
         (planner.cmopso, "run", "swarm"),

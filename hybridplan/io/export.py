@@ -36,6 +36,7 @@ from ..inputs import PlanInputs
 from ..optimize.diagnosis import Diagnosis
 from ..optimize.shape.front import ShapeFront
 from ..result import PlanResult
+from ..robot.joints import JointAxis
 from ..trajectory.spline import ViaPointSpline, sample_count
 from ..trajectory.steps import JerkStepTrajectory, Trajectory
 
@@ -312,7 +313,8 @@ def _obstacle_dict(obstacle: Obstacle) -> dict:
 def inputs_dict(inputs: PlanInputs) -> dict:
     """What a plan was made from (:class:`PlanInputs`) as JSON-ready built-in types, SI units.
 
-    Keys: ``units``, ``robot`` (its name), ``joint_names``, ``via`` (n, dof), ``limits``
+    Keys: ``units``, ``robot`` (its name), ``joint_names``, ``joint_kinds`` (``"revolute"``,
+    ``"continuous"`` or ``"prismatic"`` per joint), ``via`` (n, dof), ``limits``
     (``velocity``, ``acceleration``, ``jerk`` (dof,), ``position`` (dof, 2) as used, and
     ``position_from_robot``), ``boundary`` (``start``/``end`` velocity, acceleration and jerk
     per joint), ``obstacles`` (``shape`` and the shape's fields, metres, world frame) and
@@ -325,6 +327,7 @@ def inputs_dict(inputs: PlanInputs) -> dict:
         "units": {"angle": "rad", "length": "m", "time": "s"},
         "robot": inputs.robot_name,
         "joint_names": list(inputs.joint_names),
+        "joint_kinds": [_joint_kind(joint) for joint in inputs.robot.joints],
         "via": _jsonable(inputs.via),
         "limits": {
             "velocity": _jsonable(limits.velocity),
@@ -341,6 +344,12 @@ def inputs_dict(inputs: PlanInputs) -> dict:
         "obstacles": [_obstacle_dict(o) for o in inputs.obstacles],
         "links": [_jsonable(box) for box in inputs.links],
     }
+
+
+def _joint_kind(joint: JointAxis) -> str:
+    if joint.kind == "P":
+        return "prismatic"
+    return "continuous" if joint.continuous else "revolute"
 
 
 def trajectory_dict(trajectory: Trajectory) -> dict:

@@ -191,6 +191,7 @@ def test_result_dict_carries_the_inputs_and_the_status():
     inputs = data["inputs"]
     assert inputs["units"] == {"angle": "rad", "length": "m", "time": "s"}
     assert inputs["robot"] == "puma560" and inputs["joint_names"] == list(NAMES)
+    assert inputs["joint_kinds"] == ["revolute"] * 6
     np.testing.assert_array_equal(inputs["via"], via)
     for key in ("velocity", "acceleration", "jerk", "position"):
         np.testing.assert_array_equal(inputs["limits"][key], getattr(limits, key))

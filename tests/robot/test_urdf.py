@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import coal
 import numpy as np
 import pinocchio as pin
@@ -281,6 +283,11 @@ def test_real_arm_scenes_plan_certified_and_pass_an_independent_check(name, tmp_
     config = hp.PlannerConfig(seed=0, swarm=swarm)
     result = hp.plan(**{**scenario.plan_arguments(), "config": config})
     assert result.success and np.all(result.front.clearance >= 0.0)
+    # Strict JSON, a continuous joint's unbounded position limits as null.
+    inputs = json.loads(json.dumps(export.result_dict(result), allow_nan=False))["inputs"]
+    continuous = [j.continuous for j in robot.joints]
+    assert inputs["joint_kinds"] == ["continuous" if c else "revolute" for c in continuous]
+    assert [row == [None, None] for row in inputs["limits"]["position"]] == continuous
     # The CSV, read back, checked by finite differences: the via-points met, every derivative
     # within its limit (a difference quotient is an average of the derivative it stands for).
     rate = 1000.0
