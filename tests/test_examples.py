@@ -345,10 +345,10 @@ def test_plot_front_and_membership_with_infeasible_members(result):
 
     fig = plotting.plot_membership(mixed, 0)
     (curve,) = _lines(fig, "membership")
-    np.testing.assert_array_equal(curve.get_xdata(), np.arange(1, len(front) + 1))
+    np.testing.assert_array_equal(curve.get_xdata(), np.arange(len(front)))  # as selected
     np.testing.assert_array_equal(curve.get_ydata(), membership)
     (star,) = _lines(fig, "selected")
-    assert star.get_xdata()[0] == 1
+    assert star.get_xdata()[0] == 0
 
 
 def test_plot_relative_gaps_matches_direct_computation(result):

@@ -140,7 +140,7 @@ def plot_front(
         )
     if sel is not None:
         t, s2 = F[sel, 0], F[sel, 1] * k
-        mark = f"selected: member {sel + 1} (T = {t:.3f} s, S2 = {s2:.4g} {unit})"
+        mark = f"selected: member {sel} (T = {t:.3f} s, S2 = {s2:.4g} {unit})"
         _mark_selected(ax, t, s2, mark)
     _label_front_axes(ax, unit, title)
     return fig
@@ -218,15 +218,17 @@ def plot_shape_front(result: PlanResult, deg: bool = True, title: str | None = N
 def plot_membership(front: Front, selected: int | None = None) -> Figure:
     """Normalised fuzzy membership of eq. (19) per member (paper Fig. 5).
 
-    Members are numbered from 1 in order of increasing duration, as in the paper; infeasible
-    members (membership ``nan``) leave gaps.
+    Members are numbered from 0 in order of increasing duration, as ``PlanResult.selected``,
+    result.json and every message number them (the paper counts from 1); infeasible members
+    (membership ``nan``) leave gaps.
     """
     front = check_front(front)
     m = len(front)
     sel = check_selected(selected, m)
     fig = figure()
     ax = fig.add_subplot()
-    number = np.arange(1, m + 1)
+    # Members are numbered from 0, as PlanResult.selected and result.json number them.
+    number = np.arange(m)
     ax.plot(
         number,
         front.membership,
@@ -239,11 +241,11 @@ def plot_membership(front: Front, selected: int | None = None) -> Figure:
     )
     if sel is not None:
         u = front.membership[sel]
-        _mark_selected(ax, sel + 1, u, f"selected: member {sel + 1} (u = {u:.3f})")
-    ax.set_xlabel("member j (sorted by duration, from 1)")
+        _mark_selected(ax, sel, u, f"selected: member {sel} (u = {u:.3f})")
+    ax.set_xlabel("member j (sorted by duration, from 0)")
     ax.set_ylabel("normalised fuzzy membership u(j) (-)")
     ax.set_title("Fuzzy membership of each member of the Pareto front")
-    ax.set_xlim(0, m + 1)
+    ax.set_xlim(-1, m)
     ax.set_ylim(-0.05, 1.1)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower center")
