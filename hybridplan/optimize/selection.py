@@ -39,28 +39,23 @@ def select(F: np.ndarray, CV: np.ndarray, selection: Selection) -> Choice:
         return Choice(fuzzy.index, fuzzy.membership, True, "the fuzzy knee")
     time, jerk = F[feasible, 0], F[feasible, 1]
     fastest = int(feasible[np.lexsort((jerk, time))[0]])
-    smoothest = int(feasible[np.lexsort((time, jerk))[0]])
     if rule is SelectRule.FASTEST:
         return Choice(fastest, fuzzy.membership, True, "the fastest member")
     assert bound is not None  # a Selection with a budget always has one
-    if rule is SelectRule.TIME:
-        within = feasible[time <= bound]
-        if not within.size:
-            message = (
-                f"no feasible member within T <= {bound:g} s; the fastest "
-                f"(T = {F[fastest, 0]:.4g} s) is selected"
-            )
-            return Choice(fastest, fuzzy.membership, False, message)
-        best = int(within[np.lexsort((F[within, 0], F[within, 1]))[0]])
-        return Choice(best, fuzzy.membership, True, f"the smoothest member within T <= {bound:g} s")
-    within = feasible[jerk <= bound]
+    # A budget on one objective (column), the other minimised; ties go to the budgeted one.
+    column = 0 if rule is SelectRule.TIME else 1
+    symbol, unit = ("T", "s") if column == 0 else ("S2", "rad/s^3")
+    budget = f"{symbol} <= {bound:g} {unit}"
+    within = feasible[F[feasible, column] <= bound]
     if not within.size:
+        # The nearest to the budget: the member lowest in the budgeted objective.
+        nearest = int(feasible[np.lexsort((F[feasible, 1 - column], F[feasible, column]))[0]])
+        word = "fastest" if column == 0 else "smoothest"
         message = (
-            f"no feasible member within S2 <= {bound:g} rad/s^3; the smoothest "
-            f"(S2 = {F[smoothest, 1]:.4g} rad/s^3) is selected"
+            f"no feasible member within {budget}; the {word} "
+            f"({symbol} = {F[nearest, column]:.4g} {unit}) is selected"
         )
-        return Choice(smoothest, fuzzy.membership, False, message)
-    best = int(within[np.lexsort((F[within, 1], F[within, 0]))[0]])
-    return Choice(
-        best, fuzzy.membership, True, f"the fastest member within S2 <= {bound:g} rad/s^3"
-    )
+        return Choice(nearest, fuzzy.membership, False, message)
+    best = int(within[np.lexsort((F[within, column], F[within, 1 - column]))[0]])
+    word = "smoothest" if column == 0 else "fastest"
+    return Choice(best, fuzzy.membership, True, f"the {word} member within {budget}")

@@ -83,22 +83,7 @@ def animation_figure(
     )
     for part, owner in zip(parts, owners, strict=True):
         vertices, triangles = _obstacle_mesh(part)
-        data.append(
-            go.Mesh3d(
-                x=vertices[:, 0],
-                y=vertices[:, 1],
-                z=vertices[:, 2],
-                i=triangles[:, 0],
-                j=triangles[:, 1],
-                k=triangles[:, 2],
-                color=OBSTACLE_COLOR,
-                opacity=0.8,
-                flatshading=True,
-                lighting=_LIGHTING,
-                name=f"obstacle {owner}",
-                showlegend=True,
-            )
-        )
+        data.append(_mesh(vertices, triangles, OBSTACLE_COLOR, 0.8, f"obstacle {owner}"))
     movie = [
         go.Frame(data=moving(pose), traces=animated, name=f"{t:.3f}")
         for t, pose in zip(times, poses, strict=True)
@@ -163,22 +148,30 @@ def write_animation(
 
 def _arm_mesh(robot: Robot, poses: np.ndarray) -> Any:
     """All link boxes at one instant (their joint frames ``poses``) as one plotly mesh."""
-    import plotly.graph_objects as go
 
     corners = np.concatenate([box.corners(poses[box.joint]) for box in robot.links])
     triangles = np.concatenate([_BOX_TRIANGLES + 8 * n for n in range(len(robot.links))])
+    return _mesh(corners, triangles, ARM_COLOR, 1.0, "arm (link boxes)")
+
+
+def _mesh(
+    vertices: np.ndarray, triangles: np.ndarray, color: str, opacity: float, name: str
+) -> Any:
+    """One plotly triangle mesh, flat-shaded, in the legend as ``name``."""
+    import plotly.graph_objects as go
+
     return go.Mesh3d(
-        x=corners[:, 0],
-        y=corners[:, 1],
-        z=corners[:, 2],
+        x=vertices[:, 0],
+        y=vertices[:, 1],
+        z=vertices[:, 2],
         i=triangles[:, 0],
         j=triangles[:, 1],
         k=triangles[:, 2],
-        color=ARM_COLOR,
-        opacity=1.0,
+        color=color,
+        opacity=opacity,
         flatshading=True,
         lighting=_LIGHTING,
-        name="arm (link boxes)",
+        name=name,
         showlegend=True,
     )
 
