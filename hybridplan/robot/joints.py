@@ -65,7 +65,7 @@ def joint_axes(model: pin.Model, robot: str) -> tuple[JointAxis, ...]:
             axis = np.eye(3)[aligned]
         else:
             # The motion subspace at rest: (linear, angular) velocity per unit joint rate in the
-            # joint's frame (Python sees no axis on every unaligned joint type).
+            # joint's frame (not every unaligned joint type shows its axis to Python).
             data = joint.createData()
             joint.calc(data, pin.neutral(model))
             motion = np.asarray(data.S, dtype=float).ravel()

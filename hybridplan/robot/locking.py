@@ -31,14 +31,17 @@ class Mimic:
     offset: float
 
 
-def mimic_joints(path: str | PathLike[str]) -> dict[str, Mimic]:
-    """The ``<mimic>`` tags of the URDF ``path``: mimicking joint name -> :class:`Mimic`."""
+def _urdf_root(path: str | PathLike[str]) -> ET.Element:
     try:
-        root = ET.parse(path).getroot()
+        return ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise InvalidInput(f"could not read URDF {str(path)!r}: {exc}") from None
+
+
+def mimic_joints(path: str | PathLike[str]) -> dict[str, Mimic]:
+    """The ``<mimic>`` tags of the URDF ``path``: mimicking joint name -> :class:`Mimic`."""
     out = {}
-    for joint in root.iter("joint"):
+    for joint in _urdf_root(path).iter("joint"):
         tag = joint.find("mimic")
         if tag is None:
             continue
@@ -53,11 +56,7 @@ def mimic_joints(path: str | PathLike[str]) -> dict[str, Mimic]:
 def joint_types(path: str | PathLike[str]) -> dict[str, str]:
     """Each joint's URDF ``type`` (``revolute``, ``continuous``, ``prismatic``, ``fixed``, ...)
     by name: which lock values are angles and which are lengths, before the model is built."""
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise InvalidInput(f"could not read URDF {str(path)!r}: {exc}") from None
-    return {str(joint.get("name")): str(joint.get("type")) for joint in root.iter("joint")}
+    return {str(j.get("name")): str(j.get("type")) for j in _urdf_root(path).iter("joint")}
 
 
 def locked_model(

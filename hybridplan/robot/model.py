@@ -21,6 +21,8 @@ from ..errors import InvalidInput
 from ._native import native_stderr, quoted
 from .joints import JointAxis, joint_axes, to_pinocchio
 from .links import LinkBox
+from .locking import locked_model, mimic_joints
+from .srdf import disabled_pairs
 
 __all__ = ["Robot"]
 
@@ -196,15 +198,11 @@ class Robot:
             raise InvalidInput(
                 f"could not load URDF {str(path)!r}: {reason}{quoted(said, 'urdfdom')}"
             ) from None
-        from .locking import locked_model, mimic_joints
-
         where = f"URDF {str(path)!r}"
         model = locked_model(model, {} if lock is None else lock, mimic_joints(path), where)
         label = name if name is not None else (model.name or "robot")
         disabled: frozenset[frozenset[str]] = frozenset()
         if srdf is not None:
-            from .srdf import disabled_pairs
-
             bodies = [str(f.name) for f in model.frames if f.type == pin.FrameType.BODY]
             disabled = disabled_pairs(srdf, bodies)
         try:
