@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import coal
@@ -71,7 +72,7 @@ class LinkBox:
             raise InvalidInput(f"LinkBox {self.name!r}: link must be a string, got {self.link!r}")
         object.__setattr__(self, "link", self.link or self.name)
 
-    @property
+    @cached_property  # asked for per box at every batch of samples by the motion bounds
     def bounding_radius(self) -> float:
         """Half diagonal, metres: the radius of the sphere about the centre enclosing the box."""
         return float(np.linalg.norm(self.half_extents))
