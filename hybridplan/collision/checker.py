@@ -27,7 +27,7 @@ from .broadphase import PairBounds
 from .certificate import Clearance, Frames, Profiles
 from .kinematics import axis_distances, link_frames, link_lever_arms, pose_stack
 from .narrowphase import NarrowPhase
-from .shapes import as_obstacles
+from .shapes import as_obstacles, obstacle_owners
 
 
 @dataclass(frozen=True)
@@ -100,10 +100,7 @@ class CollisionChecker:
         self.parts = as_obstacles(obstacles)
         self._obstacles = obstacles  # as given, to rebuild the checker when unpickled
         # owner[i]: the index, in the caller's sequence, of the obstacle part i belongs to.
-        listed = obstacles if isinstance(obstacles, (list, tuple)) else (obstacles,)
-        self.owner = np.repeat(
-            np.arange(len(listed)), [len(as_obstacles(item)) for item in listed]
-        ).astype(int)
+        self.owner = obstacle_owners(obstacles)
         self.resolution = float(resolution)
         self.link_lever_arms = link_lever_arms(robot, self.links)  # (L, dof)
         self.lever_arms = self.link_lever_arms.max(axis=0, initial=0.0)

@@ -394,3 +394,11 @@ def as_obstacles(value: object) -> tuple[ConvexObstacle, ...]:
     if isinstance(value, _OBSTACLE_TYPES):
         return value.convex_parts()
     return _flatten("obstacles", value)
+
+
+def obstacle_owners(value: object) -> np.ndarray:
+    """For each convex part of :func:`as_obstacles` (unions split), the 0-based index ``(P,)``
+    of the obstacle it belongs to in ``value`` (one obstacle or a sequence of them): how errors,
+    plots and result.json number obstacles."""
+    listed = value if isinstance(value, list | tuple) else (value,)
+    return np.array([i for i, item in enumerate(listed) for _ in as_obstacles(item)], int)

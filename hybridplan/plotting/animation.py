@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from ..collision import as_obstacles
+from ..collision.shapes import obstacle_owners
 from ..errors import InvalidInput
 from ..robot import Robot
 from ..trajectory.steps import Trajectory
 from ._common import check_trajectory
-from .workspace import _check_robot, _obstacle_outline, _obstacle_owners
+from .workspace import _check_robot, _obstacle_outline
 
 ARM_COLOR = "rgb(31,90,200)"
 OBSTACLE_COLOR = "rgb(220,50,40)"
@@ -59,7 +60,7 @@ def animation_figure(
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 2:
         raise InvalidInput(f"frames must be an integer >= 2, got {frames!r}")
     parts = as_obstacles(obstacles)
-    owners = _obstacle_owners(obstacles)
+    owners = obstacle_owners(obstacles).tolist()
     times = np.linspace(0.0, trajectory.duration, int(frames))
     path_t = np.linspace(0.0, trajectory.duration, 400)
     tool = robot.forward_kinematics_batch(trajectory(path_t))[:, -1, :3, 3]

@@ -10,6 +10,7 @@ import numpy as np
 
 from .._validation import as_float_array
 from ..collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sphere, as_obstacles
+from ..collision.shapes import obstacle_owners
 from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
 from ..trajectory.steps import Trajectory
@@ -164,13 +165,6 @@ def _obstacle_outline(part: ConvexObstacle) -> tuple[str, Sequence[np.ndarray]]:
     )
 
 
-def _obstacle_owners(obstacles: object) -> list[int]:
-    """For each convex part of ``obstacles`` (unions split), the 0-based index of the obstacle
-    it belongs to in the caller's list, as errors and the clearance plot number them."""
-    listed = obstacles if isinstance(obstacles, list | tuple) else (obstacles,)
-    return [i for i, item in enumerate(listed) for _ in as_obstacles(item)]
-
-
 def _describe(part: ConvexObstacle) -> str:
     c = ", ".join(f"{v:.3g}" for v in part.bounding_sphere()[0])
     if isinstance(part, Sphere):
@@ -298,7 +292,7 @@ def plot_path_3d(
         label="via-points (start, ..., end)",
     )
     colors = [_OBSTACLE_COLORS[i % len(_OBSTACLE_COLORS)] for i in range(len(parts))]
-    owners = _obstacle_owners(obstacles)
+    owners = obstacle_owners(obstacles).tolist()
     for part, color, owner in zip(parts, colors, owners):
         cloud.append(_draw_obstacle(ax, part, color, f"obstacle {owner}: {_describe(part)}"))
 
