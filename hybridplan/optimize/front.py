@@ -115,7 +115,7 @@ def assemble(
     keep = order[front_mask(final.objectives[order], final.violation[order])]
     X, final = X[keep], final.take(keep)
     F, CV = final.objectives, final.violation
-    choice = select(F, CV, Selection() if selection is None else selection)
+    choice = select(F, CV, selection)
     # Both certificates are valid lower bounds; the swarm's may be the larger where its first
     # grid happened to settle an interval early.
     clearance = np.maximum(problem.certified_clearance(X), final.clearance)

@@ -27,12 +27,13 @@ class Choice:
     message: str
 
 
-def select(F: np.ndarray, CV: np.ndarray, selection: Selection) -> Choice:
+def select(F: np.ndarray, CV: np.ndarray, selection: Selection | None = None) -> Choice:
     """The member of the front ``F`` ``(m, 2)`` (s, rad/s^3; violations ``CV`` ``(m,)``) that
-    ``selection`` picks."""
+    ``selection`` picks (``None``: the fuzzy knee)."""
     fuzzy = fuzzy_select(F, CV)
     feasible = np.flatnonzero(CV == 0)
-    rule, bound = selection.rule, selection.bound
+    rule = SelectRule.KNEE if selection is None else selection.rule
+    bound = None if selection is None else selection.bound
     if not feasible.size:
         return Choice(fuzzy.index, fuzzy.membership, False, "no feasible member to select")
     if rule is SelectRule.KNEE:

@@ -158,9 +158,9 @@ def _draw_joint_order(
             for value in (lower[j], upper[j]):
                 if np.isfinite(value):
                     ax.axhline(value, ls="--", lw=1, color=f"C{j}", alpha=0.8, gid="limit")
+        finite = np.isfinite(lower) & np.isfinite(upper)
         if order == 0:
             span = max(high - low, 1e-12)
-            finite = np.isfinite(lower) & np.isfinite(upper)
             shown = bool(np.all(high - lower[finite] <= 2 * span)) and bool(
                 np.all(upper[finite] - low <= 2 * span)
             )
@@ -170,7 +170,6 @@ def _draw_joint_order(
             shown = use >= _SHOWN_FROM
             note = f"limits beyond the axis: the motion uses {100 * use:.2g} % of them"
         if shown:
-            finite = np.isfinite(lower) & np.isfinite(upper)
             if finite.any():
                 low = min(low, float(lower[finite].min()))
                 high = max(high, float(upper[finite].max()))

@@ -206,7 +206,7 @@ def shape_front(
     order = np.lexsort((F[:, 1], F[:, 0]))
     keep = order[front_mask(F[order], cv[order])]
     F, cv = F[keep], cv[keep]
-    choice = select(F, cv, Selection() if selection is None else selection)
+    choice = select(F, cv, selection)
     ok = cv == 0
     return ShapeFront(
         members=tuple(members[i] for i in keep),
