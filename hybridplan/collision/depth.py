@@ -56,12 +56,20 @@ def _axes(part: ConvexObstacle) -> np.ndarray:
 
 
 def overlap(
-    R: np.ndarray, c: np.ndarray, half: np.ndarray, part: ConvexObstacle, u: np.ndarray
+    R: np.ndarray,
+    c: np.ndarray,
+    half: np.ndarray,
+    part: ConvexObstacle,
+    u: np.ndarray,
+    rounding: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The overlap extent ``s(u)`` ``(k,)`` (m) of the link box (half extents ``half``, centre
-    ``c``, axes the columns of ``R``) and ``part`` along unit directions ``u`` ``(k, 3)``, and
-    the deepest points of the link and of the obstacle along them ``(k, 3)``."""
+    ``c``, axes the columns of ``R``, rounded by ``rounding``) and ``part`` along unit
+    directions ``u`` ``(k, 3)``, and the deepest points of the link and of the obstacle along
+    them ``(k, 3)``."""
     deep_link = box_support(R, c, half, u)
+    if rounding:
+        deep_link = deep_link + rounding * u
     deep_part = part.support(-u)
     return np.einsum("ij,ij->i", u, deep_link - deep_part), deep_link, deep_part
 
@@ -72,11 +80,12 @@ def penetration(
     half: np.ndarray,
     part: ConvexObstacle,
     guesses: Sequence[np.ndarray] = (),
+    rounding: float = 0.0,
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Depth (m, > 0), the deepest point of the link and of the obstacle (world frame) and the
     unit normal from the link toward the obstacle, for the link box of half extents ``half``
-    centred at ``c`` with axes the columns of ``R``, overlapping ``part``. ``guesses`` are
-    directions worth trying first (EPA's normals)."""
+    centred at ``c`` with axes the columns of ``R`` and rounded by ``rounding``, overlapping
+    ``part``. ``guesses`` are directions worth trying first (EPA's normals)."""
     link_axes = R.T
     own = _axes(part)
     # Cross products of every link axis with every obstacle axis, written out (np.cross costs
@@ -97,7 +106,7 @@ def penetration(
     u = u[keep] / length[keep, None]
 
     def along(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return overlap(R, c, half, part, u)
+        return overlap(R, c, half, part, u, rounding)
 
     s, deep_link, deep_part = along(u)
     if guesses and s[0] <= s.min() + AGREE * max(1.0, s[0]):

@@ -57,6 +57,7 @@ class NarrowPhase:
     ) -> None:
         self.link_names = [b.name for b in links]
         self._half = [b.half_extents for b in links]
+        self._rounding = [b.radius for b in links]
         self._parts = list(parts)
         self.n_links, self.n_parts = len(links), len(parts)
         self.self_pairs = list(self_pairs)
@@ -192,7 +193,7 @@ class NarrowPhase:
             return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
         guesses = [np.asarray(res.normal, dtype=float)] if abs(d) < _IMPLAUSIBLE else []
         depth, deep_link, deep_part, normal = penetration(
-            rot, centre, self._half[b], self._parts[o], guesses
+            rot, centre, self._half[b], self._parts[o], guesses, self._rounding[b]
         )
         if guesses and abs(-d - depth) <= AGREE * max(1.0, depth):
             # EPA agrees with the least overlap of the shapes: its contact features stand.

@@ -318,7 +318,8 @@ def inputs_dict(inputs: PlanInputs) -> dict:
     (``velocity``, ``acceleration``, ``jerk`` (dof,), ``position`` (dof, 2) as used, and
     ``position_from_robot``), ``boundary`` (``start``/``end`` velocity, acceleration and jerk
     per joint), ``obstacles`` (``shape`` and the shape's fields, metres, world frame) and
-    ``links`` (the robot's link boxes: ``name``, ``joint``, ``half_extents``, ``placement``).
+    ``links`` (the robot's link boxes: ``name``, ``joint``, ``half_extents``, ``placement``,
+    ``link``, ``radius``).
     """
     limits = inputs.limits
     ends = inputs.boundary.as_array(inputs.robot.dof)

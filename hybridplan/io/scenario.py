@@ -499,7 +499,7 @@ def _links(r: KeyReader, value: object, robot: Robot) -> tuple[LinkBox, ...]:
             "links",
             f"expected a non-empty array of tables ([[links]]), found {describe(value)}",
         )
-    allowed = ("name", "joint", "half_extents", "placement_xyz", "placement_rpy")
+    allowed = ("name", "joint", "half_extents", "placement_xyz", "placement_rpy", "radius")
     out = []
     for i, item in enumerate(value):
         key = f"links[{i}]"
@@ -522,7 +522,10 @@ def _links(r: KeyReader, value: object, robot: Robot) -> tuple[LinkBox, ...]:
         placement = np.eye(4)
         placement[:3, :3] = rpy_matrix(rpy)
         placement[:3, 3] = xyz
-        out.append(r.build(key, LinkBox, name, joint, half, placement))
+        radius = r.number(f"{key}.radius", t.get("radius", 0.0), unit="metres, >= 0")
+        if radius < 0.0:
+            raise r.error(f"{key}.radius", f"expected a number >= 0 (metres), found {radius!r}")
+        out.append(r.build(key, LinkBox, name, joint, half, placement, radius=radius))
     names = [b.name for b in out]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)

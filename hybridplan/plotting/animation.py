@@ -32,18 +32,6 @@ PATH_COLOR = "rgb(40,40,40)"
 # their orientation.
 _LIGHTING = {"ambient": 0.6, "diffuse": 0.5, "specular": 0.05, "fresnel": 0.0}
 
-# The 12 triangles of a box, its corners in LinkBox.corners order (index 4 ix + 2 iy + iz).
-_BOX_TRIANGLES = np.array(
-    [
-        [0, 1, 3], [0, 3, 2],  # x = -
-        [4, 6, 7], [4, 7, 5],  # x = +
-        [0, 4, 5], [0, 5, 1],  # y = -
-        [2, 3, 7], [2, 7, 6],  # y = +
-        [0, 2, 6], [0, 6, 4],  # z = -
-        [1, 5, 7], [1, 7, 3],  # z = +
-    ]
-)  # fmt: skip
-
 
 def animation_figure(
     robot: Robot,
@@ -150,9 +138,15 @@ def write_animation(
 def _arm_mesh(robot: Robot, poses: np.ndarray) -> Any:
     """All link boxes at one instant (their joint frames ``poses``) as one plotly mesh."""
 
-    corners = np.concatenate([box.corners(poses[box.joint]) for box in robot.links])
-    triangles = np.concatenate([_BOX_TRIANGLES + 8 * n for n in range(len(robot.links))])
-    return _mesh(corners, triangles, ARM_COLOR, 1.0, "arm (link boxes)")
+    vertices, triangles, start = [], [], 0
+    for box in robot.links:
+        points, faces = box.surface(poses[box.joint])
+        vertices.append(points)
+        triangles.append(faces + start)
+        start += points.shape[0]
+    return _mesh(
+        np.concatenate(vertices), np.concatenate(triangles), ARM_COLOR, 1.0, "arm (link boxes)"
+    )
 
 
 def _mesh(

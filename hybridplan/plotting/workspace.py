@@ -302,9 +302,15 @@ def plot_path_3d(
         poses = robot.forward_kinematics(first(t))
         segments = []
         for box in links:
-            corners = box.corners(poses[box.joint])
-            segments += [corners[[a, b]] for a, b in _BOX_EDGES]
-            cloud.append(corners)
+            if box.radius == 0.0:
+                corners = box.corners(poses[box.joint])
+                segments += [corners[[a, b]] for a, b in _BOX_EDGES]
+                cloud.append(corners)
+            else:  # a rounded box: the edges of its drawing polyhedron
+                points, faces = box.surface(poses[box.joint])
+                edges = np.unique(np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), 1), axis=0)
+                segments += list(points[edges])
+                cloud.append(points)
         n_edges = len(segments)
         skeleton = np.vstack([np.zeros(3), poses[: robot.dof, :3, 3], poses[-1, :3, 3]])
         segments += [skeleton[j : j + 2] for j in range(skeleton.shape[0] - 1)]

@@ -73,11 +73,15 @@ def arm_files(name: str) -> tuple[Path, Path | None]:
 
 
 def example_robot(
-    name: str, lock: Mapping[str, float] | None = None, collision: bool = True
+    name: str,
+    lock: Mapping[str, float] | None = None,
+    collision: bool = True,
+    geometry: str = "rounded",
 ) -> Robot:
-    """The arm ``name`` of :data:`ARMS` from ``example-robot-data``, carrying the boxes
-    enclosing its moving links' collision meshes (unless ``collision`` is false) and its SRDF's
-    disabled pairs. ``lock`` adds to (or overrides) the entry's locked joints."""
+    """The arm ``name`` of :data:`ARMS` from ``example-robot-data``, carrying the shapes
+    enclosing its moving links' collision meshes (unless ``collision`` is false; ``geometry``
+    as in :func:`~hybridplan.robot.urdf.urdf_link_boxes`) and its SRDF's disabled pairs.
+    ``lock`` adds to (or overrides) the entry's locked joints."""
     urdf, srdf = arm_files(name)
     return Robot.from_urdf(
         urdf,
@@ -86,6 +90,7 @@ def example_robot(
         collision=collision,
         lock={**ARMS[name].lock, **({} if lock is None else dict(lock))},
         srdf=srdf,
+        geometry=geometry,
     )
 
 

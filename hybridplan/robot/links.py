@@ -1,6 +1,8 @@
 """The boxes enclosing a robot's links (paper eq. 13): the robot's side of every distance.
 
-A :class:`LinkBox` is a rectangular prism fixed to a joint frame; a :class:`~hybridplan.Robot`
+A :class:`LinkBox` is a rectangular prism fixed to a joint frame, optionally rounded (every
+point within a radius of the prism: a capsule when the prism is thin, a plain box at radius 0,
+which the paper uses); a :class:`~hybridplan.Robot`
 carries the boxes of its moving links (:attr:`Robot.links`), so the collision checker needs no
 separate list. :func:`link_geometry_model` hands them to pinocchio.
 """
@@ -15,6 +17,7 @@ from typing import TYPE_CHECKING
 import coal
 import numpy as np
 import pinocchio as pin
+from scipy.spatial import ConvexHull
 
 from .._validation import as_float_array, as_transform
 from ..errors import InvalidInput
@@ -44,6 +47,11 @@ class LinkBox:
     link : str, optional
         The robot link the box encloses (a URDF link name; an SRDF's disabled pairs name
         them); by default ``name``.
+    radius : float, optional
+        Rounding, metres, >= 0: the link's geometry is every point within ``radius`` of the
+        box (the box swept by a sphere; coal's swept-sphere radius). 0, the default, is the
+        plain box. A thin box with a radius is a capsule, which encloses a rounded link more
+        tightly than any box (:func:`hybridplan.robot.urdf.rounded_box`).
     """
 
     name: str
@@ -51,6 +59,7 @@ class LinkBox:
     half_extents: np.ndarray
     placement: np.ndarray = field(default_factory=lambda: np.eye(4))
     link: str = ""
+    radius: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -71,18 +80,39 @@ class LinkBox:
         if not isinstance(self.link, str):
             raise InvalidInput(f"LinkBox {self.name!r}: link must be a string, got {self.link!r}")
         object.__setattr__(self, "link", self.link or self.name)
+        radius = self.radius
+        if isinstance(radius, bool) or not isinstance(radius, int | float | np.floating):
+            raise InvalidInput(
+                f"LinkBox {self.name!r}: radius must be a number, got {type(radius).__name__}"
+            )
+        if not (np.isfinite(radius) and radius >= 0.0):
+            raise InvalidInput(
+                f"LinkBox {self.name!r}: radius must be finite and >= 0 m, got {radius!r}"
+            )
+        object.__setattr__(self, "radius", float(radius))
 
     @cached_property  # asked for per box at every batch of samples by the motion bounds
     def bounding_radius(self) -> float:
-        """Half diagonal, metres: the radius of the sphere about the centre enclosing the box."""
-        return float(np.linalg.norm(self.half_extents))
+        """Half diagonal plus the rounding, metres: the radius of the sphere about the centre
+        enclosing the (rounded) box."""
+        return float(np.linalg.norm(self.half_extents)) + self.radius
+
+    @property
+    def inner_radius(self) -> float:
+        """The radius of a sphere about the centre inside the (rounded) box, metres."""
+        return float(np.min(self.half_extents)) + self.radius
 
     def coal_geometry(self) -> coal.Box:
-        """A new coal box with full side lengths ``2 * half_extents``."""
-        return coal.Box(*(2.0 * self.half_extents))
+        """A new coal box with full side lengths ``2 * half_extents``, swept by a sphere of
+        ``radius`` when that is not 0."""
+        box = coal.Box(*(2.0 * self.half_extents))
+        if self.radius > 0.0:
+            box.setSweptSphereRadius(self.radius)
+        return box
 
     def corners(self, joint_pose: object) -> np.ndarray:
-        """The 8 vertices in the world, given the world pose of the carrying joint frame.
+        """The 8 vertices of the box (without the rounding) in the world, given the world pose
+        of the carrying joint frame.
 
         Parameters
         ----------
@@ -97,6 +127,37 @@ class LinkBox:
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         T = as_float_array("joint_pose", joint_pose, (4, 4)) @ self.placement
         return (signs * self.half_extents) @ T[:3, :3].T + T[:3, 3]
+
+    def surface(self, joint_pose: object) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices ``(n, 3)`` (world, metres) and triangles ``(m, 3)`` of a polyhedron drawing
+        the (rounded) box: the box itself at radius 0, else the convex hull of its corners
+        pushed out by ``radius`` along 7 directions of each corner's octant (inside the rounded
+        box, within 30 % of the radius of its surface: for pictures, not for distances)."""
+        corners = self.corners(joint_pose)
+        if self.radius == 0.0:
+            return corners, _BOX_TRIANGLES
+        T = as_float_array("joint_pose", joint_pose, (4, 4)) @ self.placement
+        points = (corners[:, None, :] + self.radius * (_OCTANT_DIRECTIONS @ T[:3, :3].T)).reshape(
+            -1, 3
+        )
+        hull = ConvexHull(points)
+        return points, hull.simplices
+
+
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+# Per corner (signs s), the unit directions s * m for the masks m of {0, 1}^3 except 0.
+_MASKS = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)][1:], float)
+_OCTANT_DIRECTIONS = (
+    _SIGNS[:, None, :] * _MASKS[None] / np.linalg.norm(_MASKS, axis=1)[None, :, None]
+)
+# The 12 triangles of a box, its corners in corners() order (index 4 ix + 2 iy + iz).
+_BOX_TRIANGLES = np.array(
+    [
+        [0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5],  # x = -1, x = +1
+        [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],  # y = -1, y = +1
+        [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3],  # z = -1, z = +1
+    ]
+)  # fmt: skip
 
 
 def link_geometry_model(robot: Robot, boxes: Sequence[LinkBox]) -> pin.GeometryModel:

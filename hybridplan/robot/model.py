@@ -157,6 +157,7 @@ class Robot:
         collision: bool = False,
         lock: Mapping[str, float] | None = None,
         srdf: str | PathLike[str] | None = None,
+        geometry: str = "rounded",
     ) -> Robot:
         """Build the robot of a URDF file.
 
@@ -173,7 +174,7 @@ class Robot:
         link_frames : tuple of str, optional
             See :class:`Robot`.
         collision : bool
-            Also enclose every collision element on a moving link in a box
+            Also enclose the collision elements of every moving link in (rounded) boxes
             (:func:`hybridplan.robot.urdf.urdf_link_boxes`) and carry them as :attr:`links`;
             by default the robot is kinematic only (enough without obstacles).
         lock : mapping of str to float, optional
@@ -184,6 +185,9 @@ class Robot:
         srdf : path-like, optional
             An SRDF whose ``disable_collisions`` pairs the self-collision check leaves out
             (:attr:`disabled_pairs`).
+        geometry : {"rounded", "merged", "boxes"}
+            The link shapes when ``collision`` is true (see
+            :func:`~hybridplan.robot.urdf.urdf_link_boxes`).
         """
         if not isinstance(collision, bool):
             raise InvalidInput(f"collision must be True or False, got {collision!r}")
@@ -214,7 +218,7 @@ class Robot:
         from .urdf import urdf_link_boxes
 
         dirs = () if package_dirs is None else package_dirs
-        return robot.with_links(urdf_link_boxes(robot, path, dirs))
+        return robot.with_links(urdf_link_boxes(robot, path, dirs, geometry=geometry))
 
     @property
     def model(self) -> pin.Model:

@@ -16,7 +16,7 @@ from hybridplan.io import export
 from hybridplan.io.scenario import load_scenario
 from hybridplan.robot import ARMS, example_robot, ur5
 from hybridplan.robot.catalogue import arm_files, example_robot_data
-from hybridplan.robot.urdf import enclosing_box, urdf_link_boxes
+from hybridplan.robot.urdf import enclosing_box, rounded_box, urdf_link_boxes
 
 SCENARIO = "examples/scenarios/ur5_obstacles.toml"
 
@@ -42,8 +42,10 @@ URDF = """<?xml version="1.0"?>
 
 
 def inside(points: np.ndarray, box: hp.LinkBox, tol: float = 1e-9) -> bool:
+    """Every point within the box's rounding of the box (its half extents in its frame)."""
     local = (points - box.placement[:3, 3]) @ box.placement[:3, :3]
-    return bool(np.all(np.abs(local) <= box.half_extents + tol))
+    excess = np.maximum(np.abs(local) - box.half_extents, 0.0)
+    return bool(np.all(np.linalg.norm(excess, axis=1) <= box.radius + tol))
 
 
 def test_enclosing_box_contains_its_points_and_beats_the_aligned_box():
@@ -61,12 +63,62 @@ def test_enclosing_box_contains_its_points_and_beats_the_aligned_box():
         enclosing_box(np.zeros((0, 3)))
 
 
-def test_primitive_collision_elements_are_enclosed(tmp_path):
+def test_rounded_box_holds_its_balls_and_is_never_wider_than_the_enclosing_box():
+    rng = np.random.default_rng(3)
+    for trial in range(12):
+        R = pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3))
+        centres = (rng.normal(size=(150, 3)) * [0.2, 0.06, 0.03]) @ R.T + rng.normal(0, 1, 3)
+        radii = np.zeros(150) if trial % 2 else rng.uniform(0.0, 0.02, 150)
+        half, pose, radius = rounded_box(centres, radii)
+        box = hp.LinkBox("b", 0, half, pose, radius=radius)
+        # Every ball inside: its centre within (rounding - its radius) of the box.
+        local = (centres - pose[:3, 3]) @ pose[:3, :3]
+        gap = np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1)
+        assert np.all(gap + radii <= radius + 1e-12)
+        np.testing.assert_allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3), atol=1e-12)
+        # Mean width (half extents summed plus twice the rounding) against the plain box that
+        # holds the balls (the box around the centres grown by the largest radius).
+        plain, _ = enclosing_box(centres)
+        assert np.sum(half) + 2 * radius <= np.sum(plain) + 3 * radii.max() + 1e-9
+        if not radii.any():
+            assert inside(centres, box)
+
+
+def test_rounded_box_recovers_a_sphere_a_capsule_and_a_box():
+    rng = np.random.default_rng(4)
+    u = rng.normal(size=(400, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    # Points on a sphere of radius 0.1 m: a ball, the least wide shape holding them.
+    half, pose, radius = rounded_box(0.1 * u + [0.3, -0.2, 0.5])
+    assert np.all(half < 2e-3) and 0.1 - 1e-6 <= radius <= 0.1 + 2e-3
+    np.testing.assert_allclose(pose[:3, 3], [0.3, -0.2, 0.5], atol=2e-3)
+    # A capsule (two balls of 0.05 m, 0.3 m apart along x) is itself.
+    half, pose, radius = rounded_box(np.array([[-0.15, 0, 0], [0.15, 0, 0.0]]), np.full(2, 0.05))
+    assert abs(radius - 0.05) < 1e-4
+    assert abs(np.sum(half) - 0.15) < 1e-4
+    # A box's corners: the box, not rounded.
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    half, pose, radius = rounded_box(corners * [0.2, 0.1, 0.05])
+    assert radius < 1e-6
+    np.testing.assert_allclose(np.sort(half), [0.05, 0.1, 0.2], atol=1e-6)
+    with pytest.raises(InvalidInput, match="shape"):
+        rounded_box(np.zeros((0, 3)))
+    with pytest.raises(InvalidInput, match="radii"):
+        rounded_box(np.zeros((2, 3)), [-1.0, 0.0])
+
+
+@pytest.mark.parametrize("rounded", [False, True])
+def test_primitive_collision_elements_are_enclosed(tmp_path, rounded):
     path = tmp_path / "prims.urdf"
     path.write_text(URDF)
     robot = hp.Robot.from_urdf(path)
-    boxes = urdf_link_boxes(robot, path)
-    assert [b.joint for b in boxes] == [0, 1, 1]
+    boxes = urdf_link_boxes(robot, path, rounded=rounded)
+    if rounded:  # link b's box and sphere lie close: one shape holds both
+        assert [(b.joint, b.link) for b in boxes] == [(0, "a"), (1, "b")]
+        boxes = (boxes[0], boxes[1], boxes[1])
+    else:
+        assert [b.joint for b in boxes] == [0, 1, 1]
+        assert all(b.radius == 0.0 for b in boxes)
     # Surface points of each element, computed here from the URDF's numbers, in joint frames.
     rng = np.random.default_rng(1)
     u = rng.normal(size=(2000, 3))
@@ -80,8 +132,15 @@ def test_primitive_collision_elements_are_enclosed(tmp_path):
     box_points = corners * [0.05, 0.02, 0.01] @ pin.rpy.rpyToMatrix(0.3, 0, 0.2).T
     assert inside(box_points + [0.05, 0.02, 0], boxes[1])
     assert inside(0.025 * u + [0.12, 0, 0], boxes[2])
-    # Tight: a box is no larger than its element's own bounding box in any direction.
-    assert np.all(boxes[2].half_extents <= 0.025 + 1e-9)
+    if rounded:
+        # Tight: the cylinder's shape is no wider than its bounding box in any direction.
+        outer = boxes[0].half_extents + boxes[0].radius
+        assert np.all(np.sort(outer) <= np.sort([0.1, 0.03, 0.03]) + 1e-7)
+    else:
+        # Tight: a box is no larger than its element's own bounding box in any direction.
+        assert np.all(boxes[2].half_extents <= 0.025 + 1e-9)
+    with pytest.raises(InvalidInput, match="rounded must be True or False"):
+        urdf_link_boxes(robot, path, rounded=1)
 
 
 def test_a_urdf_robot_carries_its_boxes_only_when_asked(tmp_path):
@@ -111,9 +170,13 @@ def test_catalogue_link_boxes_enclose_every_collision_mesh_vertex(name):
         package_dirs=[str(example_robot_data())],
     )
     moving = [g for g in geometry.geometryObjects if g.parentJoint > 0]
-    assert len(moving) == len(boxes)
+    links = {str(robot.model.frames[g.parentFrame].name) for g in moving}
+    # One shape per link (a link's elements lie close in every arm of the catalogue).
+    assert sorted(b.link for b in boxes) == sorted(links)
+    by_link = {b.link: b for b in boxes}
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-    for element, box in zip(moving, boxes):
+    for element in moving:
+        box = by_link[str(robot.model.frames[element.parentFrame].name)]
         shape = element.geometry
         if isinstance(shape, coal.Box):  # the UR5's ee_link and the Panda's finger pads
             vertices = corners * np.asarray(shape.halfSide)
