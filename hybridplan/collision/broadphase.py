@@ -1,10 +1,11 @@
 """The broad phase: cheap, vectorised bounds on every pair's distance at a batch of samples.
 
-Per link-obstacle pair, the exact signed distance from the (rounded) link box to the obstacle's
+Per link-obstacle pair, the exact signed distance from the link box to the obstacle's
 bounding-sphere centre, minus the obstacle's outer and inner radii, brackets the pair's distance
-(exact for spheres); per self-collision pair, the distance between the two box centres minus
-their outer and inner radii. The narrow phase (:mod:`.narrowphase`) runs GJK only for the pairs
-whose bracket can still decide something.
+(exact for spheres; for a link box with rounded edges the larger of its two parts' distances,
+which the narrow phase reports too); per self-collision pair, the distance between the two box
+centres minus their outer and inner radii. The narrow phase (:mod:`.narrowphase`) runs GJK
+only for the pairs whose bracket can still decide something.
 
 With many obstacles the brackets are computed only for each box's nearest obstacles, found in a
 k-d tree of their centres (scipy's ``cKDTree``): every other obstacle's centre is farther from
@@ -76,15 +77,20 @@ class PairBounds:
         self_pairs: Sequence[tuple[int, int]],
     ) -> None:
         self.link_half = np.stack([b.half_extents for b in links])
-        # A rounded box's signed distance is its box's less the rounding.
-        self.link_radius = np.array([b.radius for b in links])
+        # Links with rounded edges: their rounded parts' half extents and radii.
+        self.rounded = np.array([i for i, b in enumerate(links) if b.core is not None], int)
+        self.core = np.array([links[i].core for i in self.rounded]).reshape(-1, 3)
+        self.rounding = np.array([links[i].radius for i in self.rounded])
         spheres = [p.bounding_sphere() for p in parts]
         self.center = np.array([c for c, _ in spheres]).reshape(-1, 3)
         self.outer = np.array([r for _, r in spheres])
         self.inner = np.array([_inner_radius(p) for p in parts])
         self.self_pairs = list(self_pairs)
-        self.link_inner = np.min(self.link_half, axis=1) + self.link_radius
-        self.link_outer = np.linalg.norm(self.link_half, axis=1) + self.link_radius
+        self.link_inner = np.min(self.link_half, axis=1)
+        self.link_outer = np.linalg.norm(self.link_half, axis=1)
+        if self.rounded.size:
+            self.link_inner[self.rounded] = [links[i].inner_radius for i in self.rounded]
+            self.link_outer[self.rounded] = [links[i].bounding_radius for i in self.rounded]
         # Box obstacles also bracket from their own side: the signed distance from the box to a
         # link box's centre, less and no more than the link's bounding radius (a table's
         # bounding sphere is as wide as the table, which leaves its pairs undecided).
@@ -95,7 +101,7 @@ class PairBounds:
         self.box_half = np.array([0.5 * b.size for b in boxes]).reshape(-1, 3)
         self.tree = cKDTree(self.center) if len(parts) > TREE_FROM else None
         self.largest = float(self.outer.max(initial=0.0))
-        self.pieces = [] if self.tree is None else [_pieces(b.half_extents, b.radius) for b in links]
+        self.pieces = [] if self.tree is None else [_pieces(half) for half in self.link_half]
 
     def __call__(self, frames: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds ``(k, P)`` on every pair's signed distance: the ``L * O``
@@ -109,7 +115,10 @@ class PairBounds:
         rot, centre = frames  # (k, L, 3, 3), (k, L, 3)
         if self.tree is None:
             signed = _signed(rot, centre, self.link_half[None], self.center[None, None])
-            signed -= self.link_radius[None, :, None]
+            if self.rounded.size:
+                r = self.rounded
+                parts = _signed(rot[:, r], centre[:, r], self.core[None], self.center[None, None])
+                signed[:, r] = np.maximum(signed[:, r], parts - self.rounding[None, :, None])
             low, high = signed - self.outer, signed - self.inner  # (k, L, O)
             if self.boxes.size:
                 # (k, B, L): each box obstacle to every link box's centre.
@@ -133,6 +142,19 @@ class PairBounds:
             )
         return lower, upper
 
+    def _link_signed(
+        self, rot: np.ndarray, centre: np.ndarray, i: int, points: np.ndarray
+    ) -> np.ndarray:
+        """Link ``i``'s signed distance bound to points (as :func:`_signed`): its box's, or the
+        larger of its two parts' when its edges are rounded."""
+        signed = _signed(rot, centre, self.link_half[i], points)
+        where = np.flatnonzero(self.rounded == i)
+        if where.size:
+            j = int(where[0])
+            rounded = _signed(rot, centre, self.core[j], points) - self.rounding[j]
+            signed = np.maximum(signed, rounded)
+        return signed
+
     def _nearest(self, rot: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The link-obstacle bounds ``(k, L * O)`` from each box's nearest obstacles: those of
         the pieces that cover it (a long box's centre says little about where its points are)."""
@@ -147,8 +169,7 @@ class PairBounds:
             where = centre[:, i, None, :] + np.einsum("kab,nb->kna", rot[:, i], offsets)
             gap, idx = self.tree.query(where.reshape(-1, 3), k=near)
             gap, idx = gap.reshape(k, -1), idx.reshape(k, -1)  # (k, n * near)
-            signed = _signed(rot[:, i], centre[:, i], self.link_half[i], self.center[idx])
-            signed -= self.link_radius[i]
+            signed = self._link_signed(rot[:, i], centre[:, i], i, self.center[idx])
             lo, hi = signed - self.outer[idx], signed - self.inner[idx]
             # Any other obstacle's centre is farther from each piece than its last neighbour.
             last = gap.reshape(k, -1, near)[..., -1]  # (k, n)
@@ -159,21 +180,17 @@ class PairBounds:
             # Where another obstacle might be the box's closest, all of them are bracketed.
             crowd = np.flatnonzero(rest <= hi.min(axis=1))
             if crowd.size:
-                every = _signed(
-                    rot[crowd, i], centre[crowd, i], self.link_half[i], self.center[None]
-                )
-                every -= self.link_radius[i]
+                every = self._link_signed(rot[crowd, i], centre[crowd, i], i, self.center[None])
                 lower[crowd, i] = every - self.outer
                 upper[crowd, i] = every - self.inner
         return lower.reshape(k, -1), upper.reshape(k, -1)
 
 
-def _pieces(half: np.ndarray, rounding: float = 0.0) -> tuple[np.ndarray, float]:
+def _pieces(half: np.ndarray) -> tuple[np.ndarray, float]:
     """Centres ``(n, 3)`` (box frame) and the common radius of boxes of at most :data:`PIECE`
-    half-extent along each axis that tile a box of half extents ``half``, each rounded by
-    ``rounding`` (together they cover the box rounded by it)."""
+    half-extent along each axis that tile a box of half extents ``half``."""
     count = np.maximum(np.ceil(half / PIECE), 1).astype(int)
     step = half / count  # each piece's half extents
     axes = [(-h + s * (2 * np.arange(n) + 1)) for h, s, n in zip(half, step, count, strict=True)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    return grid, float(np.linalg.norm(step)) + rounding
+    return grid, float(np.linalg.norm(step))

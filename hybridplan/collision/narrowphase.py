@@ -2,6 +2,11 @@
 
 Each pair keeps its own warm-started distance request: successive calls of a pair are mostly
 neighbouring samples of one trajectory, so its previous solution is a good first guess.
+
+A link box with rounded edges (:class:`~hybridplan.LinkBox` with a radius) is the intersection
+of its box and its rounded box: its pairs report the larger of the two distances, a lower bound
+of the intersection's distance and equal to it wherever the box's closest point lies inside the
+rounded box (flat faces) or the rounded box's inside the box.
 """
 
 from __future__ import annotations
@@ -57,7 +62,7 @@ class NarrowPhase:
     ) -> None:
         self.link_names = [b.name for b in links]
         self._half = [b.half_extents for b in links]
-        self._rounding = [b.radius for b in links]
+        self._links = list(links)
         self._parts = list(parts)
         self.n_links, self.n_parts = len(links), len(parts)
         self.self_pairs = list(self_pairs)
@@ -68,8 +73,15 @@ class NarrowPhase:
         self._pairs = [
             [coal.ComputeDistance(lg, og) for og in self._obs_geoms] for lg in self._link_geoms
         ]
-        # One request per pair, seeded with the pair's last GJK result.
+        # The rounded parts of links with rounded edges, and their functors.
+        self._round_geoms = [b.rounded_geometry() for b in links]
+        self._round_pairs = [
+            None if rg is None else [coal.ComputeDistance(rg, og) for og in self._obs_geoms]
+            for rg in self._round_geoms
+        ]
+        # One request per pair (and per rounded part), seeded with its last GJK result.
         self._requests = [[_warm_request() for _ in parts] for _ in links]
+        self._round_requests = [[_warm_request() for _ in parts] for _ in links]
         self._self_compute = [
             coal.ComputeDistance(self._link_geoms[a], self._link_geoms[b])
             for a, b in self.self_pairs
@@ -128,6 +140,7 @@ class NarrowPhase:
         at, which = rows[obstacle], pairs[obstacle]
         link, part = np.divmod(which, n_obs)
         got = []
+        witness = []  # the box's closest point, for the calls of links with rounded edges
         for R, c, p, b, o, w in zip(
             rot[at, link],
             centre[at, link],
@@ -147,6 +160,19 @@ class NarrowPhase:
             pose.setTranslation(c)
             got.append(self._pairs[b][o](pose, self._obs_tf[o], request, res))
             request.updateGuess(res)
+            if self._round_pairs[b] is not None:
+                witness.append(res.getNearestPoint1())
+        if witness:
+            self._rounded_parts(
+                got,
+                witness,
+                rot[at, link],
+                centre[at, link],
+                link,
+                part,
+                whose[obstacle],
+                limit[at],
+            )
         value[at, which] = got
         selfs = ~obstacle
         for i, p, w in zip(
@@ -171,29 +197,93 @@ class NarrowPhase:
             request.updateGuess(res)
         return value, np.bincount(rows, minlength=k)
 
+    def _rounded_parts(
+        self,
+        got: list[float],
+        witness: list[np.ndarray],
+        rot: np.ndarray,
+        centre: np.ndarray,
+        link: np.ndarray,
+        part: np.ndarray,
+        whose: np.ndarray,
+        limit: np.ndarray,
+    ) -> None:
+        """Raise ``got`` (the box distances of the calls, in order) to the rounded part's
+        distance for the calls of links with rounded edges where that can matter: the box's
+        distance is below the call's ``limit`` (above it, the pair is not the closest and its
+        lower bound may stand) and the box's closest point lies outside the rounded box
+        (inside it, that point is also the intersection's closest, and the box's distance is
+        the intersection's own)."""
+        calls = np.flatnonzero([self._round_pairs[b] is not None for b in link.tolist()])
+        links = [self._links[b] for b in link[calls].tolist()]
+        core = np.array([b.core for b in links])
+        radius = np.array([b.radius for b in links])
+        local = np.einsum("kji,kj->ki", rot[calls], np.asarray(witness) - centre[calls])
+        excess = np.maximum(np.abs(local) - core, 0.0)
+        outside = np.einsum("ij,ij->i", excess, excess) > radius**2
+        outside &= np.asarray(got)[calls] < limit[calls]
+        res = coal.DistanceResult()
+        pose = coal.Transform3s()
+        started: dict[int, int] = {}
+        for k in calls[outside].tolist():
+            b, o, w = int(link[k]), int(part[k]), int(whose[k])
+            request = self._round_requests[b][o]
+            pair = b * self.n_parts + o
+            if started.get(pair) != w:  # warm starts within one trajectory, as for the boxes
+                started[pair] = w
+                request.cached_gjk_guess = _GUESS
+                request.cached_support_func_guess = _SUPPORT_GUESS
+            res.clear()
+            pose.setRotation(rot[k])
+            pose.setTranslation(centre[k])
+            rounded = self._round_pairs[b]
+            assert rounded is not None
+            got[k] = max(got[k], rounded[o](pose, self._obs_tf[o], request, res))
+            request.updateGuess(res)
+
     def precise(
         self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Distance, witness points on the link and the obstacle, and the normal of one pair,
-        from a precise GJK solve.
+        from a precise GJK solve (for a link box with rounded edges, of whichever part is
+        farther from the obstacle, as :meth:`distances` reports).
 
         A penetration depth from EPA is checked against the overlaps of the two shapes along
         EPA's normal and many other directions, each of which bounds the depth from above
         (:func:`.depth.penetration`): where EPA disagrees with the least of them, or fails, that
         least overlap is the depth."""
         rot, centre = frames[0][i, b], frames[1][i, b]
+        box = self._precise_part(rot, centre, self._pairs[b][o], o, self._half[b], 0.0)
+        rounded = self._round_pairs[b]
+        if rounded is None:
+            return box
+        link = self._links[b]
+        assert link.core is not None
+        other = self._precise_part(rot, centre, rounded[o], o, link.core, link.radius)
+        return other if other[0] > box[0] else box
+
+    def _precise_part(
+        self,
+        rot: np.ndarray,
+        centre: np.ndarray,
+        compute: coal.ComputeDistance,
+        o: int,
+        half: np.ndarray,
+        rounding: float,
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`precise` for one part of the link: the box ``half`` rounded by ``rounding``."""
         pose = coal.Transform3s(rot, centre)
         res = coal.DistanceResult()
-        d = self._pairs[b][o](pose, self._obs_tf[o], _PRECISE, res)
+        d = compute(pose, self._obs_tf[o], _PRECISE, res)
         if not abs(d) < _IMPLAUSIBLE:
             # A failed solve (coal reports -DBL_MAX): the default tolerances instead.
             res.clear()
-            d = self._pairs[b][o](pose, self._obs_tf[o], coal.DistanceRequest(), res)
+            d = compute(pose, self._obs_tf[o], coal.DistanceRequest(), res)
         if 0.0 <= d < _IMPLAUSIBLE:  # apart: GJK's distance
             return float(d), res.getNearestPoint1(), res.getNearestPoint2(), res.normal
         guesses = [np.asarray(res.normal, dtype=float)] if abs(d) < _IMPLAUSIBLE else []
         depth, deep_link, deep_part, normal = penetration(
-            rot, centre, self._half[b], self._parts[o], guesses, self._rounding[b]
+            rot, centre, half, self._parts[o], guesses, rounding
         )
         if guesses and abs(-d - depth) <= AGREE * max(1.0, depth):
             # EPA agrees with the least overlap of the shapes: its contact features stand.

@@ -28,6 +28,7 @@ from ..config import Limits, PlannerConfig, RefineConfig, Selection, ShapeConfig
 from ..robot import ARMS, LinkBox, Robot, example_robot, puma560, urdf_link_boxes
 from ..robot.catalogue import arm_files
 from ..robot.locking import joint_types
+from ..robot.urdf import GEOMETRIES
 from .reader import KeyReader, ScenarioError, describe
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario"]
@@ -205,8 +206,9 @@ def rpy_matrix(rpy: object) -> np.ndarray:
 def _robot(r: KeyReader, value: object, units: str) -> Robot:
     """The robot, loaded whole (its URDF's meshes too) so that a missing file or mesh is
     reported when the scenario is read."""
-    keys = ("model", "urdf", "package_dirs", "name", "collision", "lock", "srdf")
+    keys = ("model", "urdf", "package_dirs", "name", "collision", "lock", "srdf", "geometry")
     t = r.table("robot", value, keys)
+    geometry = r.choice("robot.geometry", t.get("geometry", "boxes"), GEOMETRIES)
     if ("model" in t) == ("urdf" in t):
         raise r.error("robot", "expected exactly one of 'model' or 'urdf'")
     if "model" in t:
@@ -218,10 +220,12 @@ def _robot(r: KeyReader, value: object, units: str) -> Robot:
         if model == "puma560":
             if "lock" in t:
                 raise r.error("robot.lock", "the puma560 has no joints to lock")
+            if "geometry" in t:
+                raise r.error("robot.geometry", "the puma560 has its own link boxes (eq. 13)")
             return r.build("robot.model", puma560)
         urdf = r.build("robot.model", arm_files, model)[0]
         lock = _lock(r, t.get("lock", {}), urdf, units)
-        return r.build("robot.model", example_robot, model, lock)
+        return r.build("robot.model", example_robot, model, lock, geometry=geometry)
     urdf = r.path("robot.urdf", t["urdf"])
     if not urdf.is_file():
         raise r.error("robot.urdf", f"file not found: {urdf}")
@@ -240,7 +244,8 @@ def _robot(r: KeyReader, value: object, units: str) -> Robot:
         raise r.error("robot.collision", f"expected true or false, found {describe(collision)}")
     if not collision:
         return robot
-    return robot.with_links(r.build("robot.urdf", urdf_link_boxes, robot, urdf, packages, False))
+    boxes = r.build("robot.urdf", urdf_link_boxes, robot, urdf, packages, False, geometry)
+    return robot.with_links(boxes)
 
 
 def _lock(r: KeyReader, value: object, urdf: Path, units: str) -> dict[str, float]:

@@ -76,7 +76,7 @@ def example_robot(
     name: str,
     lock: Mapping[str, float] | None = None,
     collision: bool = True,
-    geometry: str = "rounded",
+    geometry: str = "boxes",
 ) -> Robot:
     """The arm ``name`` of :data:`ARMS` from ``example-robot-data``, carrying the shapes
     enclosing its moving links' collision meshes (unless ``collision`` is false; ``geometry``

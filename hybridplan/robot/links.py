@@ -1,8 +1,8 @@
 """The boxes enclosing a robot's links (paper eq. 13): the robot's side of every distance.
 
-A :class:`LinkBox` is a rectangular prism fixed to a joint frame, optionally rounded (every
-point within a radius of the prism: a capsule when the prism is thin, a plain box at radius 0,
-which the paper uses); a :class:`~hybridplan.Robot`
+A :class:`LinkBox` is a rectangular prism fixed to a joint frame, optionally with its edges and
+corners rounded off (the box intersected with a rounded box about the same centre: a box
+swept by a sphere); a :class:`~hybridplan.Robot`
 carries the boxes of its moving links (:attr:`Robot.links`), so the collision checker needs no
 separate list. :func:`link_geometry_model` hands them to pinocchio.
 """
@@ -48,10 +48,18 @@ class LinkBox:
         The robot link the box encloses (a URDF link name; an SRDF's disabled pairs name
         them); by default ``name``.
     radius : float, optional
-        Rounding, metres, >= 0: the link's geometry is every point within ``radius`` of the
-        box (the box swept by a sphere; coal's swept-sphere radius). 0, the default, is the
-        plain box. A thin box with a radius is a capsule, which encloses a rounded link more
-        tightly than any box (:func:`hybridplan.robot.urdf.rounded_box`).
+        Rounding, metres, >= 0. With a radius, the link's shape is the box intersected with
+        the rounded box of the same centre and axes: the points within ``radius`` of the box
+        of half extents ``core`` (coal's swept-sphere radius). The rounded box cuts the box's
+        edges and corners where a rounded link leaves them empty
+        (:func:`hybridplan.robot.urdf.rounded_core`), and the intersection is inside the box,
+        so every obstacle is at least as far from it. 0, the default, is the plain box.
+    core : array_like, shape (3,), optional
+        Half extents of the rounded box's own box, metres, each > 0; required with a radius.
+
+    Distances to the intersection are bounded from below by the larger of the distances to
+    its two parts (each contains it), and equal the box's where the box's closest point lies
+    inside the rounded box.
     """
 
     name: str
@@ -60,6 +68,7 @@ class LinkBox:
     placement: np.ndarray = field(default_factory=lambda: np.eye(4))
     link: str = ""
     radius: float = 0.0
+    core: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -90,25 +99,54 @@ class LinkBox:
                 f"LinkBox {self.name!r}: radius must be finite and >= 0 m, got {radius!r}"
             )
         object.__setattr__(self, "radius", float(radius))
+        if self.radius > 0.0:
+            if self.core is None:
+                raise InvalidInput(f"LinkBox {self.name!r}: a radius needs core half extents")
+            core = as_float_array(f"LinkBox {self.name!r} core", self.core, (3,), positive=True)
+            object.__setattr__(self, "core", core)
+        else:
+            object.__setattr__(self, "core", None)
 
     @cached_property  # asked for per box at every batch of samples by the motion bounds
     def bounding_radius(self) -> float:
-        """Half diagonal plus the rounding, metres: the radius of the sphere about the centre
-        enclosing the (rounded) box."""
-        return float(np.linalg.norm(self.half_extents)) + self.radius
+        """Metres: the radius of a sphere about the centre enclosing the box and, with a
+        radius, the rounded box too (the distance bound moves no faster than either part)."""
+        half = float(np.linalg.norm(self.half_extents))
+        if self.core is None:
+            return half
+        return max(half, float(np.linalg.norm(self.core)) + self.radius)
 
     @property
     def inner_radius(self) -> float:
-        """The radius of a sphere about the centre inside the (rounded) box, metres."""
-        return float(np.min(self.half_extents)) + self.radius
+        """The radius of a sphere about the centre inside the shape, metres."""
+        inner = float(np.min(self.half_extents))
+        if self.core is None:
+            return inner
+        return min(inner, float(np.min(self.core)) + self.radius)
 
     def coal_geometry(self) -> coal.Box:
-        """A new coal box with full side lengths ``2 * half_extents``, swept by a sphere of
-        ``radius`` when that is not 0."""
-        box = coal.Box(*(2.0 * self.half_extents))
-        if self.radius > 0.0:
-            box.setSweptSphereRadius(self.radius)
+        """A new coal box with full side lengths ``2 * half_extents`` (the box part)."""
+        return coal.Box(*(2.0 * self.half_extents))
+
+    def rounded_geometry(self) -> coal.Box | None:
+        """A new coal box of half extents ``core`` swept by a sphere of ``radius`` (the rounded
+        part), or ``None`` for a plain box."""
+        if self.core is None:
+            return None
+        box = coal.Box(*(2.0 * self.core))
+        box.setSweptSphereRadius(self.radius)
         return box
+
+    def contains(self, points: object, joint_pose: object) -> np.ndarray:
+        """Whether each world point ``(k, 3)`` lies in the shape (to 1e-12 m), given the world
+        pose of the carrying joint frame: ``(k,)`` booleans."""
+        T = as_float_array("joint_pose", joint_pose, (4, 4)) @ self.placement
+        local = np.abs((np.asarray(points, dtype=float).reshape(-1, 3) - T[:3, 3]) @ T[:3, :3])
+        inside = np.all(local <= self.half_extents + 1e-12, axis=1)
+        if self.core is not None:
+            excess = np.maximum(local - self.core, 0.0)
+            inside &= np.einsum("ij,ij->i", excess, excess) <= (self.radius + 1e-12) ** 2
+        return inside
 
     def corners(self, joint_pose: object) -> np.ndarray:
         """The 8 vertices of the box (without the rounding) in the world, given the world pose
@@ -130,18 +168,17 @@ class LinkBox:
 
     def surface(self, joint_pose: object) -> tuple[np.ndarray, np.ndarray]:
         """Vertices ``(n, 3)`` (world, metres) and triangles ``(m, 3)`` of a polyhedron drawing
-        the (rounded) box: the box itself at radius 0, else the convex hull of its corners
-        pushed out by ``radius`` along 7 directions of each corner's octant (inside the rounded
-        box, within 30 % of the radius of its surface: for pictures, not for distances)."""
+        the shape, for pictures: the box itself without a radius, else the convex hull of the
+        rounded box's corners pushed out by ``radius`` along 7 directions of each corner's
+        octant and clamped into the box (points of the shape, so the drawing lies inside it)."""
         corners = self.corners(joint_pose)
-        if self.radius == 0.0:
+        if self.core is None:
             return corners, _BOX_TRIANGLES
+        local = (_SIGNS * self.core)[:, None, :] + self.radius * _OCTANT_DIRECTIONS
+        local = np.clip(local.reshape(-1, 3), -self.half_extents, self.half_extents)
         T = as_float_array("joint_pose", joint_pose, (4, 4)) @ self.placement
-        points = (corners[:, None, :] + self.radius * (_OCTANT_DIRECTIONS @ T[:3, :3].T)).reshape(
-            -1, 3
-        )
-        hull = ConvexHull(points)
-        return points, hull.simplices
+        points = local @ T[:3, :3].T + T[:3, 3]
+        return points, ConvexHull(points).simplices
 
 
 _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)

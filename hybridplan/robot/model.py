@@ -157,7 +157,7 @@ class Robot:
         collision: bool = False,
         lock: Mapping[str, float] | None = None,
         srdf: str | PathLike[str] | None = None,
-        geometry: str = "rounded",
+        geometry: str = "boxes",
     ) -> Robot:
         """Build the robot of a URDF file.
 
@@ -174,7 +174,7 @@ class Robot:
         link_frames : tuple of str, optional
             See :class:`Robot`.
         collision : bool
-            Also enclose the collision elements of every moving link in (rounded) boxes
+            Also enclose every collision element on a moving link in a box
             (:func:`hybridplan.robot.urdf.urdf_link_boxes`) and carry them as :attr:`links`;
             by default the robot is kinematic only (enough without obstacles).
         lock : mapping of str to float, optional
@@ -185,8 +185,9 @@ class Robot:
         srdf : path-like, optional
             An SRDF whose ``disable_collisions`` pairs the self-collision check leaves out
             (:attr:`disabled_pairs`).
-        geometry : {"rounded", "merged", "boxes"}
-            The link shapes when ``collision`` is true (see
+        geometry : {"boxes", "rounded"}
+            The link shapes when ``collision`` is true: plain boxes, or boxes with their edges
+            and corners rounded off where the meshes leave them empty (see
             :func:`~hybridplan.robot.urdf.urdf_link_boxes`).
         """
         if not isinstance(collision, bool):
