@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import coal
 import numpy as np
@@ -16,7 +17,7 @@ from hybridplan.io import export
 from hybridplan.io.scenario import load_scenario
 from hybridplan.robot import ARMS, example_robot, ur5
 from hybridplan.robot.catalogue import arm_files, example_robot_data
-from hybridplan.robot.urdf import enclosing_box, rounded_box, urdf_link_boxes
+from hybridplan.robot.urdf import CUT, enclosing_box, rounded_core, urdf_link_boxes
 
 SCENARIO = "examples/scenarios/ur5_obstacles.toml"
 
@@ -42,10 +43,14 @@ URDF = """<?xml version="1.0"?>
 
 
 def inside(points: np.ndarray, box: hp.LinkBox, tol: float = 1e-9) -> bool:
-    """Every point within the box's rounding of the box (its half extents in its frame)."""
-    local = (points - box.placement[:3, 3]) @ box.placement[:3, :3]
-    excess = np.maximum(np.abs(local) - box.half_extents, 0.0)
-    return bool(np.all(np.linalg.norm(excess, axis=1) <= box.radius + tol))
+    """Every point inside the box (its half extents in its frame) and, for a box with rounded
+    edges, within its radius of its core."""
+    local = np.abs((points - box.placement[:3, 3]) @ box.placement[:3, :3])
+    ok = np.all(local <= box.half_extents + tol, axis=1)
+    if box.core is not None:
+        excess = np.maximum(local - box.core, 0.0)
+        ok &= np.linalg.norm(excess, axis=1) <= box.radius + tol
+    return bool(np.all(ok))
 
 
 def test_enclosing_box_contains_its_points_and_beats_the_aligned_box():
@@ -63,62 +68,61 @@ def test_enclosing_box_contains_its_points_and_beats_the_aligned_box():
         enclosing_box(np.zeros((0, 3)))
 
 
-def test_rounded_box_holds_its_balls_and_is_never_wider_than_the_enclosing_box():
+def test_rounded_core_holds_its_balls_and_cuts_the_corners():
     rng = np.random.default_rng(3)
+    kept = 0
     for trial in range(12):
         R = pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3))
+        # Round clouds (normal draws) leave the corners of their box empty.
         centres = (rng.normal(size=(150, 3)) * [0.2, 0.06, 0.03]) @ R.T + rng.normal(0, 1, 3)
         radii = np.zeros(150) if trial % 2 else rng.uniform(0.0, 0.02, 150)
-        half, pose, radius = rounded_box(centres, radii)
-        box = hp.LinkBox("b", 0, half, pose, radius=radius)
-        # Every ball inside: its centre within (rounding - its radius) of the box.
+        half, pose = enclosing_box(centres)
+        half = half + radii.max()  # the box holds the balls
+        core, radius = rounded_core(centres, half, pose, radii)
+        if core is None:
+            continue
+        kept += 1
+        # Every ball inside the rounded box: its centre within (radius - its own) of the core.
         local = (centres - pose[:3, 3]) @ pose[:3, :3]
-        gap = np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1)
+        gap = np.linalg.norm(np.maximum(np.abs(local) - core, 0.0), axis=1)
         assert np.all(gap + radii <= radius + 1e-12)
-        np.testing.assert_allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3), atol=1e-12)
-        # Mean width (half extents summed plus twice the rounding) against the plain box that
-        # holds the balls (the box around the centres grown by the largest radius).
-        plain, _ = enclosing_box(centres)
-        assert np.sum(half) + 2 * radius <= np.sum(plain) + 3 * radii.max() + 1e-9
-        if not radii.any():
-            assert inside(centres, box)
+        assert np.all(core <= half)
+        # It cuts each corner of the box by at least CUT.
+        assert np.linalg.norm(np.maximum(half - core, 0.0)) - radius >= CUT
+    assert kept >= 10
 
 
-def test_rounded_box_recovers_a_sphere_a_capsule_and_a_box():
+def test_rounded_core_of_a_sphere_a_capsule_and_a_box():
     rng = np.random.default_rng(4)
     u = rng.normal(size=(400, 3))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    # Points on a sphere of radius 0.1 m: a ball, the least wide shape holding them.
-    half, pose, radius = rounded_box(0.1 * u + [0.3, -0.2, 0.5])
-    assert np.all(half < 2e-3) and 0.1 - 1e-6 <= radius <= 0.1 + 2e-3
-    np.testing.assert_allclose(pose[:3, 3], [0.3, -0.2, 0.5], atol=2e-3)
-    # A capsule (two balls of 0.05 m, 0.3 m apart along x) is itself.
-    half, pose, radius = rounded_box(np.array([[-0.15, 0, 0], [0.15, 0, 0.0]]), np.full(2, 0.05))
-    assert abs(radius - 0.05) < 1e-4
-    assert abs(np.sum(half) - 0.15) < 1e-4
-    # A box's corners: the box, not rounded.
+    # Points on a sphere of radius 0.1 m in its cube: the ball itself, cutting each corner of
+    # the cube by (sqrt(3) - 1) 0.1 m.
+    pose = np.eye(4)
+    pose[:3, 3] = [0.3, -0.2, 0.5]
+    core, radius = rounded_core(0.1 * u + pose[:3, 3], np.full(3, 0.1), pose)
+    assert np.all(core < 2e-3) and 0.1 - 1e-5 <= radius <= 0.1 + 2e-3
+    # A capsule (two balls of 0.05 m, 0.3 m apart along x) in its box is itself, to 0.5 mm
+    # (at the optimum the balls touch the surface, where Ipopt converges slowly).
+    ends = np.array([[-0.15, 0, 0], [0.15, 0, 0.0]])
+    core, radius = rounded_core(ends, [0.2, 0.05, 0.05], np.eye(4), np.full(2, 0.05))
+    assert 0.05 <= radius < 0.05 + 5e-4 and abs(np.sum(core) - 0.15) < 5e-4
+    # A box's own corners leave nothing to cut.
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-    half, pose, radius = rounded_box(corners * [0.2, 0.1, 0.05])
-    assert radius < 1e-6
-    np.testing.assert_allclose(np.sort(half), [0.05, 0.1, 0.2], atol=1e-6)
+    assert rounded_core(corners * [0.2, 0.1, 0.05], [0.2, 0.1, 0.05], np.eye(4)) == (None, 0.0)
     with pytest.raises(InvalidInput, match="shape"):
-        rounded_box(np.zeros((0, 3)))
+        rounded_core(np.zeros((0, 3)), np.ones(3), np.eye(4))
     with pytest.raises(InvalidInput, match="radii"):
-        rounded_box(np.zeros((2, 3)), [-1.0, 0.0])
+        rounded_core(np.zeros((2, 3)), np.ones(3), np.eye(4), [-1.0, 0.0])
 
 
-@pytest.mark.parametrize("rounded", [False, True])
-def test_primitive_collision_elements_are_enclosed(tmp_path, rounded):
+@pytest.mark.parametrize("geometry", ["boxes", "rounded"])
+def test_primitive_collision_elements_are_enclosed(tmp_path, geometry):
     path = tmp_path / "prims.urdf"
     path.write_text(URDF)
     robot = hp.Robot.from_urdf(path)
-    boxes = urdf_link_boxes(robot, path, rounded=rounded)
-    if rounded:  # link b's box and sphere lie close: one shape holds both
-        assert [(b.joint, b.link) for b in boxes] == [(0, "a"), (1, "b")]
-        boxes = (boxes[0], boxes[1], boxes[1])
-    else:
-        assert [b.joint for b in boxes] == [0, 1, 1]
-        assert all(b.radius == 0.0 for b in boxes)
+    boxes = urdf_link_boxes(robot, path, geometry=geometry)
+    assert [b.joint for b in boxes] == [0, 1, 1]
     # Surface points of each element, computed here from the URDF's numbers, in joint frames.
     rng = np.random.default_rng(1)
     u = rng.normal(size=(2000, 3))
@@ -132,15 +136,18 @@ def test_primitive_collision_elements_are_enclosed(tmp_path, rounded):
     box_points = corners * [0.05, 0.02, 0.01] @ pin.rpy.rpyToMatrix(0.3, 0, 0.2).T
     assert inside(box_points + [0.05, 0.02, 0], boxes[1])
     assert inside(0.025 * u + [0.12, 0, 0], boxes[2])
-    if rounded:
-        # Tight: the cylinder's shape is no wider than its bounding box in any direction.
-        outer = boxes[0].half_extents + boxes[0].radius
-        assert np.all(np.sort(outer) <= np.sort([0.1, 0.03, 0.03]) + 1e-7)
+    # Tight: a box is no larger than its element's own bounding box in any direction.
+    assert np.all(boxes[2].half_extents <= 0.025 + 1e-9)
+    if geometry == "rounded":
+        # The cylinder's and the sphere's boxes lose their corners; the box element's stays.
+        for box in (boxes[0], boxes[2]):
+            corner = box.placement[:3, :3] @ box.half_extents + box.placement[:3, 3]
+            assert box.core is not None and not inside(corner[None], box)
+        assert boxes[1].core is None
     else:
-        # Tight: a box is no larger than its element's own bounding box in any direction.
-        assert np.all(boxes[2].half_extents <= 0.025 + 1e-9)
-    with pytest.raises(InvalidInput, match="rounded must be True or False"):
-        urdf_link_boxes(robot, path, rounded=1)
+        assert all(b.core is None for b in boxes)
+    with pytest.raises(InvalidInput, match="geometry must be one of"):
+        urdf_link_boxes(robot, path, geometry="hulls")
 
 
 def test_a_urdf_robot_carries_its_boxes_only_when_asked(tmp_path):
@@ -157,26 +164,23 @@ def test_a_urdf_robot_carries_its_boxes_only_when_asked(tmp_path):
         hp.Robot.from_urdf(path, collision="yes")
 
 
+@pytest.mark.parametrize("geometry", ["boxes", "rounded"])
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_catalogue_link_boxes_enclose_every_collision_mesh_vertex(name):
-    robot = example_robot(name)
+def test_catalogue_link_boxes_enclose_every_collision_mesh_vertex(name, geometry):
+    robot = example_robot(name, geometry=geometry)
     boxes = robot.links
     urdf, _ = arm_files(name)
     # The URDF's own collision geometry on the same (locked) model, loaded here by Pinocchio.
-    geometry = pin.buildGeomFromUrdf(
+    elements = pin.buildGeomFromUrdf(
         robot.model,
         str(urdf),
         pin.GeometryType.COLLISION,
         package_dirs=[str(example_robot_data())],
     )
-    moving = [g for g in geometry.geometryObjects if g.parentJoint > 0]
-    links = {str(robot.model.frames[g.parentFrame].name) for g in moving}
-    # One shape per link (a link's elements lie close in every arm of the catalogue).
-    assert sorted(b.link for b in boxes) == sorted(links)
-    by_link = {b.link: b for b in boxes}
+    moving = [g for g in elements.geometryObjects if g.parentJoint > 0]
+    assert len(moving) == len(boxes)
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-    for element in moving:
-        box = by_link[str(robot.model.frames[element.parentFrame].name)]
+    for element, box in zip(moving, boxes):
         shape = element.geometry
         if isinstance(shape, coal.Box):  # the UR5's ee_link and the Panda's finger pads
             vertices = corners * np.asarray(shape.halfSide)
@@ -191,6 +195,8 @@ def test_catalogue_link_boxes_enclose_every_collision_mesh_vertex(name):
         M = element.placement.homogeneous
         assert inside(vertices @ M[:3, :3].T + M[:3, 3], box, tol=1e-7), box.name
         assert box.joint == element.parentJoint - 1
+    if geometry == "rounded":  # the curved links lose their boxes' corners
+        assert sum(b.core is not None for b in boxes) >= len(boxes) // 2
 
 
 def test_the_catalogue_arms_load_whole():
@@ -338,9 +344,22 @@ def coal_obstacle(part) -> tuple[object, coal.Transform3s]:
     return coal.Box(*part.size), coal.Transform3s(part.rotation, np.asarray(part.center))
 
 
-@pytest.mark.parametrize("name", ["panda_table", "xarm7_table", "kinova_table"])
-def test_real_arm_scenes_plan_certified_and_pass_an_independent_check(name, tmp_path):
-    scenario = load_scenario(f"examples/scenarios/{name}.toml")
+@pytest.mark.parametrize(
+    ("name", "geometry"),
+    [
+        ("panda_table", "boxes"),
+        ("xarm7_table", "boxes"),
+        ("kinova_table", "boxes"),
+        ("panda_table", "rounded"),
+    ],
+)
+def test_real_arm_scenes_plan_certified_and_pass_an_independent_check(name, geometry, tmp_path):
+    text = Path(f"examples/scenarios/{name}.toml").read_text()
+    if geometry != "boxes":  # the same scene with its links' box edges rounded off
+        text = text.replace("[robot]\n", f'[robot]\ngeometry = "{geometry}"\n', 1)
+    (tmp_path / "scene.toml").write_text(text)
+    scenario = load_scenario(tmp_path / "scene.toml")
+    assert all((b.core is None) == (geometry == "boxes") for b in scenario.robot.links[:7])
     robot, limits = scenario.robot, scenario.limits
     swarm = hp.SwarmConfig(size=30, iterations=15, repository=30)
     config = hp.PlannerConfig(seed=0, swarm=swarm)
