@@ -504,7 +504,7 @@ def _links(r: KeyReader, value: object, robot: Robot) -> tuple[LinkBox, ...]:
             "links",
             f"expected a non-empty array of tables ([[links]]), found {describe(value)}",
         )
-    allowed = ("name", "joint", "half_extents", "placement_xyz", "placement_rpy", "radius")
+    allowed = ("name", "joint", "half_extents", "placement_xyz", "placement_rpy", "radius", "core")
     out = []
     for i, item in enumerate(value):
         key = f"links[{i}]"
@@ -527,10 +527,13 @@ def _links(r: KeyReader, value: object, robot: Robot) -> tuple[LinkBox, ...]:
         placement = np.eye(4)
         placement[:3, :3] = rpy_matrix(rpy)
         placement[:3, 3] = xyz
-        radius = r.number(f"{key}.radius", t.get("radius", 0.0), unit="metres, >= 0")
-        if radius < 0.0:
-            raise r.error(f"{key}.radius", f"expected a number >= 0 (metres), found {radius!r}")
-        out.append(r.build(key, LinkBox, name, joint, half, placement, radius=radius))
+        rounding: dict[str, object] = {}
+        if ("radius" in t) != ("core" in t):
+            raise r.error(key, "rounded edges take both 'radius' and 'core' (metres)")
+        if "radius" in t:
+            rounding["radius"] = r.number(f"{key}.radius", t["radius"], positive=True, unit="m")
+            rounding["core"] = r.numbers(f"{key}.core", t["core"], 3, "(metres)", positive=True)
+        out.append(r.build(key, LinkBox, name, joint, half, placement, **rounding))
     names = [b.name for b in out]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
