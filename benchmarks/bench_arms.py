@@ -3,7 +3,8 @@
 1. **Tightness.** For each arm of the catalogue: random configurations within its limits and,
    for each, a sphere obstacle (radius 3 cm) near a random collision element (a random mesh
    vertex, pushed out by 0-8 cm in a random direction). The URDF's own collision meshes give
-   the true distance (coal); each geometry's distance (the checker's) is never larger. Printed:
+   the true distance (coal); where it is positive, each geometry's distance (the checker's) is
+   never larger. Printed:
    the distance each geometry loses to the meshes (median and 95th percentile, where the true
    distance is below 10 cm), how often the rounded edges win more than 5 mm, and the time of
    one batch of distance queries (median of 3).
@@ -107,7 +108,10 @@ def tightness(names: list[str], count: int) -> None:
                 start = time.perf_counter()
                 checker.distances(Q)
                 seconds.append(time.perf_counter() - start)
-            assert np.all(got <= truth + 1e-6), f"{name} {geometry}: a shape is not enclosing"
+            # Where the sphere is clear of the meshes (coal's depth into a mesh is its distance
+            # to the nearest triangle, not a depth), no shape may be farther than the meshes.
+            clear = truth > 0.0
+            assert np.all(got[clear] <= truth[clear] + 1e-6), f"{name} {geometry}: not enclosing"
             values[geometry] = got
             lost = (truth - got)[near] * 1e3
             wins = ""

@@ -211,17 +211,20 @@ class NarrowPhase:
         """Raise ``got`` (the box distances of the calls, in order) to the rounded part's
         distance for the calls of links with rounded edges where that can matter: the box's
         distance is below the call's ``limit`` (above it, the pair is not the closest and its
-        lower bound may stand) and the box's closest point lies outside the rounded box
-        (inside it, that point is also the intersection's closest, and the box's distance is
-        the intersection's own)."""
+        lower bound may stand) and, for a box apart from the obstacle, its closest point lies
+        outside the rounded box (inside it, that point is also the intersection's closest, and
+        the box's distance is the intersection's own)."""
         calls = np.flatnonzero([self._round_pairs[b] is not None for b in link.tolist()])
         links = [self._links[b] for b in link[calls].tolist()]
         core = np.array([b.core for b in links])
         radius = np.array([b.radius for b in links])
         local = np.einsum("kji,kj->ki", rot[calls], np.asarray(witness) - centre[calls])
         excess = np.maximum(np.abs(local) - core, 0.0)
-        outside = np.einsum("ij,ij->i", excess, excess) > radius**2
-        outside &= np.asarray(got)[calls] < limit[calls]
+        box = np.asarray(got)[calls]
+        # Apart, a closest point inside the rounded box settles the pair; in contact, the
+        # rounded part's depth is always asked for.
+        outside = (np.einsum("ij,ij->i", excess, excess) > radius**2) | (box <= 0.0)
+        outside &= box < limit[calls]
         res = coal.DistanceResult()
         pose = coal.Transform3s()
         started: dict[int, int] = {}

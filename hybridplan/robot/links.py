@@ -104,8 +104,8 @@ class LinkBox:
                 raise InvalidInput(f"LinkBox {self.name!r}: a radius needs core half extents")
             core = as_float_array(f"LinkBox {self.name!r} core", self.core, (3,), positive=True)
             object.__setattr__(self, "core", core)
-        else:
-            object.__setattr__(self, "core", None)
+        elif self.core is not None:
+            raise InvalidInput(f"LinkBox {self.name!r}: core half extents need a radius > 0")
 
     @cached_property  # asked for per box at every batch of samples by the motion bounds
     def bounding_radius(self) -> float:

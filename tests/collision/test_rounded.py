@@ -100,6 +100,8 @@ def test_rounded_link_box_validates_and_reports_its_radii():
         LinkBox("b", 0, [0.1, 0.1, 0.1], radius=-0.01, core=[0.1, 0.1, 0.1])
     with pytest.raises(InvalidInput, match="core"):
         LinkBox("b", 0, [0.1, 0.1, 0.1], radius=0.05, core=[0.1, 0.0, 0.1])
+    with pytest.raises(InvalidInput, match="need a radius"):
+        LinkBox("b", 0, [0.1, 0.1, 0.1], core=[0.1, 0.1, 0.1])
     # The drawing polyhedron lies inside the shape; its corners are cut.
     pose = np.eye(4)
     points, triangles = box.surface(pose)
