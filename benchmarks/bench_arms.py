@@ -1,13 +1,13 @@
 """Real arms: plain link boxes against boxes with rounded edges, side by side in one run.
 
 1. **Tightness.** For each arm of the catalogue: random configurations within its limits and,
-   for each, a sphere obstacle (radius 3 cm) near a random collision element (a random mesh
-   vertex, pushed out by 0-8 cm in a random direction). The URDF's own collision meshes give
-   the true distance (coal); where it is positive, each geometry's distance (the checker's) is
-   never larger. Printed:
-   the distance each geometry loses to the meshes (median and 95th percentile, where the true
-   distance is below 10 cm), how often the rounded edges win more than 5 mm, and the time of
-   one batch of distance queries (median of 3).
+   for each, a sphere obstacle (radius 3 cm) near a random link box (halfway between its
+   centre and a corner, pushed out by 3-11 cm in a random direction). The URDF's own collision
+   meshes give the true distance (coal); where it is positive, each geometry's distance (the
+   checker's) is never larger. Printed: the distance each geometry loses to the meshes (median
+   and 95th percentile, where the true distance is between 0 and 10 cm), how often the
+   rounded edges win more than 5 mm there, and the time of one batch of distance queries (all
+   configurations against 10 of the spheres, median of 3).
 2. **Scenes.** The default run of the shipped real-arm scenes with each geometry, per seed:
    run time, minimum time, hypervolume, and the fastest member's certified clearance.
 
