@@ -6,7 +6,8 @@ neighbouring samples of one trajectory, so its previous solution is a good first
 A link box with rounded edges (:class:`~hybridplan.LinkBox` with a radius) is the intersection
 of its box and its rounded box: its pairs report the larger of the two distances, a lower bound
 of the intersection's distance and equal to it wherever the box's closest point lies inside the
-rounded box (flat faces) or the rounded box's inside the box.
+rounded box (flat faces) or the rounded box's inside the box. (Testing the box's closest point
+first, to skip the second call, was slower: 9.7 / 11.1 s against 8.3 / 9.4 s on the Panda.)
 """
 
 from __future__ import annotations
@@ -132,6 +133,7 @@ class NarrowPhase:
         # as much as the GJK solve itself (2.2 against 1.4 us measured), setting one half that.
         pose, pose_b = coal.Transform3s(), coal.Transform3s()
         started: dict[int, int] = {}  # pair -> the trajectory its request's guess comes from
+        started_r: dict[int, int] = {}  # the same, for the rounded parts' requests
         # Link-obstacle pairs first, then self-collision pairs: each pair's calls keep their
         # order, so its warm starts are the same. The frames of the link-obstacle calls are
         # gathered in one step and the distances written back in one (per call, numpy's
@@ -140,14 +142,14 @@ class NarrowPhase:
         at, which = rows[obstacle], pairs[obstacle]
         link, part = np.divmod(which, n_obs)
         got = []
-        witness = []  # the box's closest point, for the calls of links with rounded edges
-        for R, c, p, b, o, w in zip(
+        for R, c, p, b, o, w, lim in zip(
             rot[at, link],
             centre[at, link],
             which.tolist(),
             link.tolist(),
             part.tolist(),
             whose[obstacle].tolist(),
+            limit[at].tolist(),
             strict=True,
         ):
             request = self._requests[b][o]
@@ -158,21 +160,22 @@ class NarrowPhase:
             res.clear()
             pose.setRotation(R)
             pose.setTranslation(c)
-            got.append(self._pairs[b][o](pose, self._obs_tf[o], request, res))
+            d = self._pairs[b][o](pose, self._obs_tf[o], request, res)
             request.updateGuess(res)
-            if self._round_pairs[b] is not None:
-                witness.append(res.getNearestPoint1())
-        if witness:
-            self._rounded_parts(
-                got,
-                witness,
-                rot[at, link],
-                centre[at, link],
-                link,
-                part,
-                whose[obstacle],
-                limit[at],
-            )
+            rounded = self._round_pairs[b]
+            if rounded is not None and d < lim:
+                # A link box with rounded edges: the larger of its two parts' distances, asked
+                # for only below the call's limit (above it the pair is not the closest, and
+                # the box's distance stands as a lower bound).
+                other = self._round_requests[b][o]
+                if started_r.get(p) != w:
+                    started_r[p] = w
+                    other.cached_gjk_guess = _GUESS
+                    other.cached_support_func_guess = _SUPPORT_GUESS
+                res.clear()
+                d = max(d, rounded[o](pose, self._obs_tf[o], other, res))
+                other.updateGuess(res)
+            got.append(d)
         value[at, which] = got
         selfs = ~obstacle
         for i, p, w in zip(
@@ -196,53 +199,6 @@ class NarrowPhase:
             value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, request, res)
             request.updateGuess(res)
         return value, np.bincount(rows, minlength=k)
-
-    def _rounded_parts(
-        self,
-        got: list[float],
-        witness: list[np.ndarray],
-        rot: np.ndarray,
-        centre: np.ndarray,
-        link: np.ndarray,
-        part: np.ndarray,
-        whose: np.ndarray,
-        limit: np.ndarray,
-    ) -> None:
-        """Raise ``got`` (the box distances of the calls, in order) to the rounded part's
-        distance for the calls of links with rounded edges where that can matter: the box's
-        distance is below the call's ``limit`` (above it, the pair is not the closest and its
-        lower bound may stand) and, for a box apart from the obstacle, its closest point lies
-        outside the rounded box (inside it, that point is also the intersection's closest, and
-        the box's distance is the intersection's own)."""
-        calls = np.flatnonzero([self._round_pairs[b] is not None for b in link.tolist()])
-        links = [self._links[b] for b in link[calls].tolist()]
-        core = np.array([b.core for b in links])
-        radius = np.array([b.radius for b in links])
-        local = np.einsum("kji,kj->ki", rot[calls], np.asarray(witness) - centre[calls])
-        excess = np.maximum(np.abs(local) - core, 0.0)
-        box = np.asarray(got)[calls]
-        # Apart, a closest point inside the rounded box settles the pair; in contact, the
-        # rounded part's depth is always asked for.
-        outside = (np.einsum("ij,ij->i", excess, excess) > radius**2) | (box <= 0.0)
-        outside &= box < limit[calls]
-        res = coal.DistanceResult()
-        pose = coal.Transform3s()
-        started: dict[int, int] = {}
-        for k in calls[outside].tolist():
-            b, o, w = int(link[k]), int(part[k]), int(whose[k])
-            request = self._round_requests[b][o]
-            pair = b * self.n_parts + o
-            if started.get(pair) != w:  # warm starts within one trajectory, as for the boxes
-                started[pair] = w
-                request.cached_gjk_guess = _GUESS
-                request.cached_support_func_guess = _SUPPORT_GUESS
-            res.clear()
-            pose.setRotation(rot[k])
-            pose.setTranslation(centre[k])
-            rounded = self._round_pairs[b]
-            assert rounded is not None
-            got[k] = max(got[k], rounded[o](pose, self._obs_tf[o], request, res))
-            request.updateGuess(res)
 
     def precise(
         self, frames: tuple[np.ndarray, np.ndarray], i: int, b: int, o: int
