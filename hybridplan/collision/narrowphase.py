@@ -43,6 +43,12 @@ _PRECISE.epa_tolerance = 1e-8
 _IMPLAUSIBLE = 1e6  # m: no distance between a robot and its workspace comes near
 
 
+def _restart(request: coal.DistanceRequest) -> None:
+    """Start a request's warm start afresh (a new trajectory's first call of its pair)."""
+    request.cached_gjk_guess = _GUESS
+    request.cached_support_func_guess = _SUPPORT_GUESS
+
+
 def coal_transform(pose: np.ndarray) -> coal.Transform3s:
     """A coal transform of a ``(4, 4)`` pose."""
     tf = coal.Transform3s()
@@ -155,8 +161,7 @@ class NarrowPhase:
             request = self._requests[b][o]
             if started.get(p) != w:
                 started[p] = w
-                request.cached_gjk_guess = _GUESS
-                request.cached_support_func_guess = _SUPPORT_GUESS
+                _restart(request)
             res.clear()
             pose.setRotation(R)
             pose.setTranslation(c)
@@ -170,8 +175,7 @@ class NarrowPhase:
                 other = self._round_requests[b][o]
                 if started_r.get(p) != w:
                     started_r[p] = w
-                    other.cached_gjk_guess = _GUESS
-                    other.cached_support_func_guess = _SUPPORT_GUESS
+                    _restart(other)
                 res.clear()
                 d = max(d, rounded[o](pose, self._obs_tf[o], other, res))
                 other.updateGuess(res)
@@ -188,8 +192,7 @@ class NarrowPhase:
             request = self._self_requests[s]
             if started.get(p) != w:
                 started[p] = w
-                request.cached_gjk_guess = _GUESS
-                request.cached_support_func_guess = _SUPPORT_GUESS
+                _restart(request)
             res.clear()
             a, b = self.self_pairs[s]
             pose.setRotation(rot[i, a])

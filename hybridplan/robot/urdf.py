@@ -202,6 +202,12 @@ def rounded_core(
     if radii.shape != points.shape[:1] or not np.all(radii >= 0.0):
         raise InvalidInput(f"radii must be {points.shape[0]} numbers >= 0, got {radii!r:.80}")
     half = np.asarray(half, dtype=float)
+    pose = np.asarray(pose, dtype=float)
+    if half.shape != (3,) or not np.all(half > 0.0) or pose.shape != (4, 4):
+        raise InvalidInput(
+            f"half must be 3 positive numbers and pose a (4, 4) transform, got {half!r:.60} "
+            f"and shape {pose.shape}"
+        )
     if not radii.any():
         try:  # only the hull's vertices can decide what holds the points
             points = points[ConvexHull(points).vertices]

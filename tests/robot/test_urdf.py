@@ -114,6 +114,8 @@ def test_rounded_core_of_a_sphere_a_capsule_and_a_box():
         rounded_core(np.zeros((0, 3)), np.ones(3), np.eye(4))
     with pytest.raises(InvalidInput, match="radii"):
         rounded_core(np.zeros((2, 3)), np.ones(3), np.eye(4), [-1.0, 0.0])
+    with pytest.raises(InvalidInput, match="half must be 3 positive numbers"):
+        rounded_core(np.zeros((2, 3)), [1.0, 0.0, 1.0], np.eye(4))
 
 
 @pytest.mark.parametrize("geometry", ["boxes", "rounded"])
