@@ -227,8 +227,9 @@ def plot_path_3d(
     robot : Robot
         The end effector is the last of ``robot.link_frames`` (the tool frame by default).
     links : sequence of LinkBox
-        Boxes drawn as wireframes (12 edges each) for the arm, together with a polyline through
-        the joint origins.
+        Boxes drawn as wireframes (12 edges each; a box with rounded edges as the edges of its
+        drawing polyhedron, :meth:`LinkBox.surface`) for the arm, together with a polyline
+        through the joint origins.
     trajectories : sequence of (ViaPointSpline or JerkStepTrajectory, label)
         Paths drawn; the first one also gets the arm snapshots and the via-point markers (every
         trajectory of a plan goes through the same via-points).
@@ -302,7 +303,7 @@ def plot_path_3d(
         poses = robot.forward_kinematics(first(t))
         segments = []
         for box in links:
-            if box.radius == 0.0:
+            if box.core is None:
                 corners = box.corners(poses[box.joint])
                 segments += [corners[[a, b]] for a, b in _BOX_EDGES]
                 cloud.append(corners)

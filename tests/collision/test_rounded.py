@@ -206,3 +206,31 @@ def test_sphere_in_a_rounded_box_has_the_closed_form_depth():
         depth = r + sphere.radius - gap
         found = penetration(R, c, core, sphere, (), r)[0]
         assert found == pytest.approx(depth, abs=1e-7)
+
+
+def test_pictures_draw_rounded_links_inside_their_shapes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.collections import LineCollection
+
+    from hybridplan.plotting import animation_figure, plot_path_3d
+
+    robot = ROBOT.with_links(ROUNDED)
+    spline = hp.ViaPointSpline(VIA, H_BENCH[0])
+    figure = plot_path_3d(robot, ROUNDED, [(spline, "path")], instants=[0.0])
+    arm = [c for c in figure.axes[0].collections if c.get_gid() == "arm"]
+    assert len(arm) == 1 and isinstance(arm[0], LineCollection)
+    # Every drawn edge's ends are points of a link's shape at t = 0 (or the skeleton's joints).
+    poses = ROBOT.forward_kinematics(spline(0.0))
+    ends = np.concatenate([np.asarray(seg) for seg in arm[0]._segments3d])
+    inside = np.zeros(len(ends), bool)
+    for box in ROUNDED:
+        inside |= box.contains(ends, poses[box.joint])
+    assert inside.mean() > 0.95
+    mesh = animation_figure(robot, spline, frames=2).data[0]
+    vertices = np.column_stack([mesh.x, mesh.y, mesh.z])
+    inside = np.zeros(len(vertices), bool)
+    for box in ROUNDED:
+        inside |= box.contains(vertices, poses[box.joint])
+    assert inside.all()

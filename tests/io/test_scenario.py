@@ -266,6 +266,26 @@ def test_urdf_robot_relative_to_the_scenario_file(tmp_path, monkeypatch):
     assert result.front.intervals.shape[1] == 4  # n + 1 intervals with free virtual points
 
 
+def test_links_may_have_rounded_edges_and_a_urdf_its_geometry(tmp_path):
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "planar2.urdf").write_text(URDF)
+    rounded = URDF_SCENARIO.replace(
+        "placement_rpy = [0, 0, 0.1]",
+        "placement_rpy = [0, 0, 0.1]\nradius = 0.02\ncore = [0.13, 0.01, 0.01]",
+    )
+    links = load_scenario(write(tmp_path, rounded, "cell.toml")).robot.links
+    assert links[0].core is None and links[1].radius == 0.02
+    np.testing.assert_array_equal(links[1].core, [0.13, 0.01, 0.01])
+    half = rounded.replace("core = [0.13, 0.01, 0.01]", "")
+    with pytest.raises(ScenarioError, match=r"links\[1\]: rounded edges take both"):
+        load_scenario(write(tmp_path, half, "half.toml"))
+    wrong = URDF_SCENARIO.replace(
+        'urdf = "robots/planar2.urdf"', 'urdf = "robots/planar2.urdf"\ngeometry = "hull"'
+    )
+    with pytest.raises(ScenarioError, match=r"robot\.geometry: expected one of 'boxes', 'rounded'"):
+        load_scenario(write(tmp_path, wrong, "wrong.toml"))
+
+
 def test_rpy_is_the_urdf_convention():
     # Hand-worked: a quarter turn of yaw maps x to y; of pitch, z to x; of roll, y to z; and the
     # URDF order applies roll first, then pitch, then yaw (R = Rz Ry Rx).
