@@ -88,7 +88,7 @@ class PairBounds:
         self.self_pairs = list(self_pairs)
         self.link_inner = np.min(self.link_half, axis=1)
         self.link_outer = np.linalg.norm(self.link_half, axis=1)
-        if self.rounded.size:
+        if self.rounded.size:  # (plain boxes keep the vectorised radii's bits)
             self.link_inner[self.rounded] = [links[i].inner_radius for i in self.rounded]
             self.link_outer[self.rounded] = [links[i].bounding_radius for i in self.rounded]
         # Box obstacles also bracket from their own side: the signed distance from the box to a

@@ -68,7 +68,6 @@ class NarrowPhase:
         self_pairs: Sequence[tuple[int, int]],
     ) -> None:
         self.link_names = [b.name for b in links]
-        self._half = [b.half_extents for b in links]
         self._links = list(links)
         self._parts = list(parts)
         self.n_links, self.n_parts = len(links), len(parts)
@@ -215,11 +214,11 @@ class NarrowPhase:
         (:func:`.depth.penetration`): where EPA disagrees with the least of them, or fails, that
         least overlap is the depth."""
         rot, centre = frames[0][i, b], frames[1][i, b]
-        box = self._precise_part(rot, centre, self._pairs[b][o], o, self._half[b], 0.0)
+        link = self._links[b]
+        box = self._precise_part(rot, centre, self._pairs[b][o], o, link.half_extents, 0.0)
         rounded = self._round_pairs[b]
         if rounded is None:
             return box
-        link = self._links[b]
         assert link.core is not None
         other = self._precise_part(rot, centre, rounded[o], o, link.core, link.radius)
         return other if other[0] > box[0] else box

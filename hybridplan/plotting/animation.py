@@ -70,16 +70,14 @@ def animation_figure(
             name="end-effector path",
         )
     )
-    for part, owner in zip(parts, owners, strict=True):
-        vertices, triangles = _obstacle_mesh(part)
+    meshes = [_obstacle_mesh(part) for part in parts]
+    for (vertices, triangles), owner in zip(meshes, owners, strict=True):
         data.append(_mesh(vertices, triangles, OBSTACLE_COLOR, 0.8, f"obstacle {owner}"))
     movie = [
         go.Frame(data=moving(pose), traces=animated, name=f"{t:.3f}")
         for t, pose in zip(times, poses, strict=True)
     ]
-    every = np.concatenate([tool, poses[:, :, :3, 3].reshape(-1, 3)])
-    for part in parts:
-        every = np.concatenate([every, _obstacle_mesh(part)[0]])
+    every = np.concatenate([tool, poses[:, :, :3, 3].reshape(-1, 3), *(v for v, _ in meshes)])
     low, high = every.min(axis=0), every.max(axis=0)
     pad = 0.05 * float(np.max(high - low))
     step = {"frame": {"duration": 0, "redraw": True}, "mode": "immediate"}
@@ -137,7 +135,6 @@ def write_animation(
 
 def _arm_mesh(robot: Robot, poses: np.ndarray) -> Any:
     """All link boxes at one instant (their joint frames ``poses``) as one plotly mesh."""
-
     vertices, triangles, start = [], [], 0
     for box in robot.links:
         points, faces = box.surface(poses[box.joint])

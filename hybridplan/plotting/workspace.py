@@ -13,6 +13,7 @@ from ..collision import Box, Capsule, CollisionChecker, ConvexHull, Cylinder, Sp
 from ..collision.shapes import obstacle_owners
 from ..errors import InvalidInput
 from ..robot import LinkBox, Robot
+from ..robot.links import box_corners
 from ..trajectory.steps import Trajectory
 from ._common import check_trajectory, figure
 
@@ -114,12 +115,6 @@ _BOX_EDGES = [(i, i ^ b) for i in range(8) for b in (1, 2, 4) if i < i ^ b]  # L
 _BOX_FACES = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
 
 
-def _box_corners(half: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """The 8 corners ``(8, 3)`` in :meth:`LinkBox.corners` order (index ``4 ix + 2 iy + iz``)."""
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    return (signs * half) @ pose[:3, :3].T + pose[:3, 3]
-
-
 def _revolved(profile_r: np.ndarray, profile_z: np.ndarray, pose: np.ndarray, n: int = 32):
     """A surface of revolution about the local z axis: ``(X, Y, Z)`` grids in the world."""
     u = np.linspace(0.0, 2.0 * np.pi, n)
@@ -139,7 +134,7 @@ def _obstacle_outline(part: ConvexObstacle) -> tuple[str, Sequence[np.ndarray]]:
     """``("surface", (X, Y, Z))`` or ``("polygons", list of (k, 3))`` describing one convex part."""
     pose = part.pose()
     if isinstance(part, Box):
-        corners = _box_corners(part.size / 2.0, pose)
+        corners = box_corners(part.size / 2.0, pose)
         return "polygons", [corners[f] for f in _BOX_FACES]
     if isinstance(part, ConvexHull):
         from scipy.spatial import ConvexHull as _Hull

@@ -28,6 +28,16 @@ if TYPE_CHECKING:
 __all__ = ["LinkBox", "link_geometry_model"]
 
 
+# A box's corners are these signs times its half extents, index 4 ix + 2 iy + iz.
+CORNER_SIGNS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+
+
+def box_corners(half: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """The 8 corners ``(8, 3)`` of the box of half extents ``half`` at ``pose`` ``(4, 4)``, in
+    :data:`CORNER_SIGNS` order."""
+    return (CORNER_SIGNS * half) @ pose[:3, :3].T + pose[:3, 3]
+
+
 @dataclass(frozen=True, eq=False)
 class LinkBox:
     """A rectangular prism enclosing one robot link, fixed to a joint frame (paper eq. 13).
@@ -162,30 +172,27 @@ class LinkBox:
         numpy.ndarray, shape (8, 3)
             Metres.
         """
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         T = as_float_array("joint_pose", joint_pose, (4, 4)) @ self.placement
-        return (signs * self.half_extents) @ T[:3, :3].T + T[:3, 3]
+        return box_corners(self.half_extents, T)
 
     def surface(self, joint_pose: object) -> tuple[np.ndarray, np.ndarray]:
         """Vertices ``(n, 3)`` (world, metres) and triangles ``(m, 3)`` of a polyhedron drawing
         the shape, for pictures: the box itself without a radius, else the convex hull of the
         rounded box's corners pushed out by ``radius`` along 7 directions of each corner's
         octant and clamped into the box (points of the shape, so the drawing lies inside it)."""
-        corners = self.corners(joint_pose)
         if self.core is None:
-            return corners, _BOX_TRIANGLES
-        local = (_SIGNS * self.core)[:, None, :] + self.radius * _OCTANT_DIRECTIONS
+            return self.corners(joint_pose), _BOX_TRIANGLES
+        local = (CORNER_SIGNS * self.core)[:, None, :] + self.radius * _OCTANT_DIRECTIONS
         local = np.clip(local.reshape(-1, 3), -self.half_extents, self.half_extents)
         T = as_float_array("joint_pose", joint_pose, (4, 4)) @ self.placement
         points = local @ T[:3, :3].T + T[:3, 3]
         return points, ConvexHull(points).simplices
 
 
-_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 # Per corner (signs s), the unit directions s * m for the masks m of {0, 1}^3 except 0.
 _MASKS = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)][1:], float)
 _OCTANT_DIRECTIONS = (
-    _SIGNS[:, None, :] * _MASKS[None] / np.linalg.norm(_MASKS, axis=1)[None, :, None]
+    CORNER_SIGNS[:, None, :] * _MASKS[None] / np.linalg.norm(_MASKS, axis=1)[None, :, None]
 )
 # The 12 triangles of a box, its corners in corners() order (index 4 ix + 2 iy + iz).
 _BOX_TRIANGLES = np.array(

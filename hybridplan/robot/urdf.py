@@ -26,19 +26,18 @@ from scipy.spatial import ConvexHull, QhullError
 
 from ..errors import InvalidInput
 from ._native import native_stderr, quoted
-from .links import LinkBox
+from .links import CORNER_SIGNS, LinkBox
 from .model import Robot
 
 
 def _element_balls(geometry: object, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centres ``(k, 3)`` in the element's own frame and radii ``(k,)`` of balls whose convex
     hull contains the element (mesh vertices and box corners are balls of radius 0)."""
-    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     if isinstance(geometry, coal.BVHModelBase):
         points = np.asarray(geometry.vertices(), dtype=float) * scale
         return points, np.zeros(points.shape[0])
     if isinstance(geometry, coal.Box):
-        return signs * np.asarray(geometry.halfSide, dtype=float), np.zeros(8)
+        return CORNER_SIGNS * np.asarray(geometry.halfSide, dtype=float), np.zeros(8)
     if isinstance(geometry, coal.Sphere):
         return np.zeros((1, 3)), np.array([geometry.radius])
     if isinstance(geometry, coal.Capsule):
@@ -75,8 +74,7 @@ def _element_points(geometry: object, scale: np.ndarray) -> np.ndarray:
         half = np.array([geometry.radius, geometry.radius, geometry.halfLength + geometry.radius])
     else:
         raise _unsupported(geometry)
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-    return corners * half
+    return CORNER_SIGNS * half
 
 
 def enclosing_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

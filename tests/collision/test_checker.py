@@ -84,19 +84,27 @@ def coal_shape(part: object) -> tuple[object, np.ndarray]:
 
 
 def brute_force(robot: hp.Robot, links, parts, Q: np.ndarray) -> np.ndarray:
-    """``(k, L, O)`` signed coal distances, link poses from ``Robot.forward_kinematics``."""
+    """``(k, L, O)`` signed coal distances, link poses from ``Robot.forward_kinematics``; for a
+    box with rounded edges, the larger of the distances to its box and to its rounded box (a
+    coal box with a swept-sphere radius), the coal shapes built here from the fields."""
     shapes = [coal_shape(p) for p in parts]
     out = np.empty((len(Q), len(links), len(parts)))
     request = coal.DistanceRequest()
     for k, q in enumerate(Q):
         fk = robot.forward_kinematics(q)
         for i, box in enumerate(links):
-            link_geom = coal.Box(*(2.0 * box.half_extents))
+            link_geoms = [coal.Box(*(2.0 * box.half_extents))]
+            if box.core is not None:
+                link_geoms.append(coal.Box(*(2.0 * box.core)))
+                link_geoms[-1].setSweptSphereRadius(box.radius)
             link_tf = tf(fk[box.joint] @ box.placement)
             for o, (shape, obs_pose) in enumerate(shapes):
-                result = coal.DistanceResult()
-                coal.distance(link_geom, link_tf, shape, tf(obs_pose), request, result)
-                out[k, i, o] = result.min_distance
+                values = []
+                for link_geom in link_geoms:
+                    result = coal.DistanceResult()
+                    coal.distance(link_geom, link_tf, shape, tf(obs_pose), request, result)
+                    values.append(result.min_distance)
+                out[k, i, o] = max(values)
     return out
 
 

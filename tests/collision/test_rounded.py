@@ -1,14 +1,13 @@
 """Link boxes with rounded edges: a box intersected with a rounded box about the same centre.
 
 The references are built here from the boxes' fields: coal on each part separately (a plain
-coal box, and a coal box with a swept-sphere radius), points sampled inside the intersection
-(a grid of the box kept where it is within the radius of the core), and the closed form of a
-sphere against a rounded box.
+coal box, and a coal box with a swept-sphere radius: test_checker's ``brute_force``), points
+sampled inside the intersection (a grid of the box kept where it is within the radius of the
+core), and the closed form of a sphere against a rounded box.
 """
 
 from __future__ import annotations
 
-import coal
 import numpy as np
 import pytest
 from conftest import random_configurations
@@ -19,9 +18,8 @@ from test_checker import (
     RESOLUTION,
     VIA,
     ZERO_BOUNDARY,
-    coal_shape,
+    brute_force,
     dense_minimum,
-    tf,
 )
 
 import hybridplan as hp
@@ -51,30 +49,6 @@ def rounded(box: LinkBox) -> LinkBox:
 
 PLAIN = puma560_link_boxes()
 ROUNDED = tuple(rounded(b) for b in PLAIN)
-
-
-def parts_distances(links, parts, Q: np.ndarray) -> np.ndarray:
-    """``(k, L, O)``: per pair, the larger of the coal distances to the link's box and to its
-    rounded box, the coal shapes built here from the fields."""
-    shapes = [coal_shape(p) for p in parts]
-    out = np.empty((len(Q), len(links), len(parts)))
-    request = coal.DistanceRequest()
-    for k, q in enumerate(Q):
-        fk = ROBOT.forward_kinematics(q)
-        for i, box in enumerate(links):
-            where = tf(fk[box.joint] @ box.placement)
-            geoms = [coal.Box(*(2.0 * box.half_extents))]
-            if box.core is not None:
-                swept = coal.Box(*(2.0 * box.core))
-                swept.setSweptSphereRadius(box.radius)
-                geoms.append(swept)
-            for o, (shape, obs_pose) in enumerate(shapes):
-                values = []
-                for geom in geoms:
-                    result = coal.DistanceResult()
-                    values.append(coal.distance(geom, where, shape, tf(obs_pose), request, result))
-                out[k, i, o] = max(values)
-    return out
 
 
 def scene(rng: np.random.Generator) -> list:
@@ -118,7 +92,7 @@ def test_rounded_links_report_the_farther_part_within_brackets():
     checker = col.CollisionChecker(ROBOT, obstacles, ROUNDED)
     plain = col.CollisionChecker(ROBOT, obstacles, PLAIN)
     Q = random_configurations(ROBOT, rng, 150)
-    exact = parts_distances(ROUNDED, obstacles, Q)
+    exact = brute_force(ROBOT, ROUNDED, obstacles, Q)
     lower, upper = checker.bound_pairs(checker.link_frames(Q))
     flat = exact.reshape(len(Q), -1)
     assert np.all(lower <= flat + 2e-6) and np.all(upper >= flat - 2e-6)
@@ -141,7 +115,7 @@ def test_rounded_links_keep_their_brackets_in_the_tree_broad_phase():
     assert checker._bounds.tree is not None
     Q = random_configurations(ROBOT, rng, 60)
     lower, upper = checker.bound_pairs(checker.link_frames(Q))
-    exact = parts_distances(ROUNDED, obstacles, Q).reshape(len(Q), -1)
+    exact = brute_force(ROBOT, ROUNDED, obstacles, Q).reshape(len(Q), -1)
     assert np.all(lower <= exact + 2e-6) and np.all(upper >= exact - 2e-6)
     np.testing.assert_allclose(checker.distances(Q).distance, exact.min(axis=1), atol=1e-6)
 
@@ -183,7 +157,7 @@ def test_rounded_links_certify_the_continuous_motion():
     clear = checker.clearance(built.coeffs, built.intervals)
 
     def measure(Q: np.ndarray) -> np.ndarray:  # the coal reference, pair by pair
-        return parts_distances(ROUNDED, obstacles, Q).reshape(len(Q), -1).min(axis=1)
+        return brute_force(ROBOT, ROUNDED, obstacles, Q).reshape(len(Q), -1).min(axis=1)
 
     dense = np.array([dense_minimum(checker, h, 801, measure=measure) for h in H_BENCH])
     assert np.all(clear.certified <= dense + 1e-9)
