@@ -18,7 +18,9 @@ the constraints are:
 The graph is built once per problem and reused for every start (the minimum-time solve and
 every budget): between solves only the start point, the objective's weights, the time budget
 and the linearised distance rows' normals and offsets change (parameters); it is rebuilt when
-the set of distance rows changes (:meth:`StepProgram.use_rows`).
+the set of distance rows changes (:meth:`StepProgram.use_rows`). Every solve after a graph's
+first is warm-started from the previous solve's multipliers (Ipopt's ``warm_start_init_point``):
+the next budget, or the next round of the same objective, starts close to its solution.
 """
 
 from __future__ import annotations
@@ -44,6 +46,14 @@ _RMS_FLOOR = 1e-12
 
 # The share of the first and last segment taken by the step that holds the end jerk.
 END_FRACTION = 0.005
+
+# Ipopt's warm start (every solve after the first of a graph starts from the previous solve's
+# multipliers): the barrier parameter it starts at, and how far it pushes the start inside the
+# bounds. Measured on the blocked mid-segment scene (seed 0): the shape stage 12.7 -> 6.0 s,
+# Ipopt iterations of a budget solve 14-85 -> 6-9, the same front to 1e-9 s. A smaller barrier
+# start (1e-6, 1e-8) made the solves from a new start (the first of each kind) slower.
+_WARM_MU = 1e-4
+_WARM_PUSH = 1e-6
 
 
 class Objective(enum.Enum):
@@ -190,8 +200,15 @@ class StepProgram:
             "ipopt.max_wall_time": max_seconds,
             # Bounds as given: a via-point's box must hold exactly, not to Ipopt's 1e-8.
             "ipopt.bound_relax_factor": 0.0,
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": _WARM_MU,
+            "ipopt.warm_start_bound_push": _WARM_PUSH,
+            "ipopt.warm_start_slack_bound_push": _WARM_PUSH,
+            "ipopt.warm_start_mult_bound_push": _WARM_PUSH,
         }
         self._solver_cache: tuple[ca.Function, np.ndarray, np.ndarray] | None = None
+        # The bound and constraint multipliers of the last solve of the current graph.
+        self._multipliers: tuple[np.ndarray, np.ndarray] | None = None
         self._rows: DistanceRows | None = None
         self._bounds(via, boundary.as_array(dof), end_steps, tolerance)
 
@@ -207,6 +224,7 @@ class StepProgram:
         """Constrain linearised distances at ``rows`` in every later solve (``None``: none)."""
         self._rows = rows
         self._solver_cache = None
+        self._multipliers = None
 
     def _solver(self) -> tuple[ca.Function, np.ndarray, np.ndarray]:
         """The nlpsol with the current distance rows and its ``g`` bounds, built once per set
@@ -327,6 +345,8 @@ class StepProgram:
         start_motion = self.unpack(x0)
         running = np.cumsum(start_motion.jerk**2 * start_motion.spans[:, None], axis=0)
         energy0 = np.vstack([np.zeros((1, self.dof)), running]).ravel()  # column-major (dof, K+1)
+        # Zero multipliers where no solve of this graph came before (its first solve).
+        lam_x, lam_g = self._multipliers or (np.zeros(self._all_lbx.size), np.zeros(lbg.size))
         start = time.perf_counter()
         sol = solver(
             x0=np.concatenate([x0, energy0]),
@@ -335,11 +355,18 @@ class StepProgram:
             ubx=self._all_ubx,
             lbg=lbg,
             ubg=ubg,
+            lam_x0=lam_x,
+            lam_g0=lam_g,
         )
         stats = solver.stats()
         seconds = time.perf_counter() - start
         x = np.asarray(sol["x"]).ravel()[: self.lbx.size]
-        if not np.all(np.isfinite(x)):
+        multipliers = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        finite = bool(np.all(np.isfinite(x)))
+        # The next solve starts from these only when they are usable.
+        usable = finite and all(np.all(np.isfinite(m)) for m in multipliers)
+        self._multipliers = multipliers if usable else None
+        if not finite:
             return StepSolve(None, SolveOutcome.NO_USABLE_POINT, False, 1.0, 0, seconds, x0)
         outcome = SolveOutcome.CONVERGED if stats["success"] else SolveOutcome.SOLVER_FAILED
         traj, feasible, scale = self.finish(self.unpack(x))
