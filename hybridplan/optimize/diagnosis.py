@@ -26,8 +26,8 @@ class Advice(enum.Enum):
     SMALLER_MARGIN = "a smaller margin"
     """The members would clear the obstacles, but not by the margin asked for."""
     FINER_RESOLUTION = "a finer collision_resolution (the certificate is conservative this close)"
-    """The certified clearance is within half the resolution of zero: the true one may be
-    positive."""
+    """The certified clearance is within the certificate's slack of zero (half the resolution it
+    reached there, at most the fine certificate's 1 mm): the true one may be positive."""
     MOVE_VIA_POINT = "moving the nearest via-point away from the obstacle, or adding one beside it"
     """Every trajectory passes through the via-points: the path near them is nearly fixed."""
     WIDER_INTERVAL_BOUNDS = "wider interval_bounds (a longer largest interval)"
@@ -103,7 +103,8 @@ def diagnose(
     if colliding:
         if not shape_on:
             advice.append(Advice.SHAPE_FREEDOM)
-        if clearance > -0.5 * resolution:
+        # Near the margin the certificate resolved to problem.fine (or finer: the resolution).
+        if clearance > -0.5 * min(resolution, problem.fine.resolution):
             advice.append(Advice.FINER_RESOLUTION)
         if problem.margin > 0 and clearance > 0:
             advice.append(Advice.SMALLER_MARGIN)

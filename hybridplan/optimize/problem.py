@@ -9,6 +9,7 @@ import numpy as np
 
 from .._validation import as_float_array
 from ..collision import CollisionChecker
+from ..collision.certificate import FINE, Fine
 from ..config import BoundaryConditions, Limits, VirtualPoints, check_interval_bounds
 from ..errors import InvalidInput
 from ..trajectory.limits import Extrema, extrema, limit_check
@@ -113,6 +114,13 @@ class TrajectoryProblem:
     margin : float
         Required certified clearance (m); ``lambda`` is positive when the clearance is ``<=``
         the margin.
+
+    Attributes
+    ----------
+    fine : Fine
+        What the certificates of this problem resolve to near the margin
+        (:class:`hybridplan.collision.certificate.Fine`): within 1 mm of the true clearance
+        wherever that is below the margin plus 1 cm.
     """
 
     def __init__(
@@ -184,6 +192,12 @@ class TrajectoryProblem:
             raise InvalidInput(f"margin must be a distance >= 0 in metres, got {margin}")
         self.collision = collision
         self.margin = float(margin)
+        # The certificate resolves finely where the decision depends on it: within
+        # FINE.resolution / 2 of the true clearance wherever that is below the margin plus
+        # FINE.below. Measured on the paper's obstacle scenes (swarm, seeds 0-2): minimum times
+        # 0.9-2.4 % lower and fronts of more hypervolume than with the collision resolution
+        # alone, which refused members that truly clear by a few millimetres (docs/method.md).
+        self.fine = Fine(below=self.margin + FINE.below, resolution=FINE.resolution)
         if collision is not None:
             self._check_via_clearance()
 
@@ -266,7 +280,7 @@ class TrajectoryProblem:
     def _clearance(self, coeffs: np.ndarray, spans: np.ndarray, stop_above: float) -> np.ndarray:
         if self.collision is None:
             return np.full(coeffs.shape[0], np.inf)
-        return self.collision.clearance(coeffs, spans, stop_above).certified
+        return self.collision.clearance(coeffs, spans, stop_above, self.fine).certified
 
     def certified_clearance(self, X: object) -> np.ndarray:
         """Certified clearance (m) of candidates ``X``, refined to the checker's resolution

@@ -496,6 +496,30 @@ def test_fine_certificate_is_within_a_millimetre_below_a_centimetre():
     assert np.any(dense[small] - plain.certified[small] > 0.001)
 
 
+def test_the_planner_certificate_is_within_a_millimetre_below_its_margin_plus_a_centimetre():
+    # TrajectoryProblem resolves finely near its own margin, whatever the margin: with 2 cm it
+    # must pin down the candidates whose true clearance lies between 1 and 3 cm too.
+    coarse = col.CollisionChecker(ROBOT, [NEAR_PATH], LINKS, resolution=0.02)
+    built = build_batch(H_BENCH, VIA, ZERO_BOUNDARY, "free")
+    plain = coarse.clearance(built.coeffs, built.intervals).certified
+    dense = np.array([dense_minimum(coarse, h, 4001) for h in H_BENCH])
+    for margin in (0.0, 0.02):
+        problem = hp.TrajectoryProblem(VIA, LIMITS, collision=coarse, margin=margin)
+        certified = problem.certified_clearance(H_BENCH)
+        assert np.all(certified <= dense + 1e-9)  # a lower bound
+        near = dense < margin + 0.01
+        assert near.any()
+        assert np.all(dense[near] - certified[near] <= 0.001 + 1e-6)
+        # The swarm's evaluation decides with the same certificate: feasible exactly where the
+        # truth clears the margin by more than the millimetre (none lies within it here).
+        assert not np.any((dense > margin) & (dense <= margin + 0.001))
+        found = problem.evaluate(H_BENCH)
+        np.testing.assert_array_equal(found.collision == 0, dense - 0.001 > margin)
+    # Not vacuous: above 1 cm the plain certificate is looser than a millimetre.
+    between = (dense > 0.01) & (dense < 0.03)
+    assert between.any() and np.all(dense[between] - plain[between] > 0.001)
+
+
 # --- THE certification test: a thin obstacle between the samples of a naive check -------------
 
 

@@ -8,7 +8,8 @@ coal's distance and its exact gradient
 (:func:`hybridplan.collision.gradients.pair_distance_gradients`), and Ipopt solves with those
 half-spaces (normals and offsets are parameters of one graph, rebuilt only when the set of near
 steps grows). The certificate of the result (:func:`hybridplan.collision.certificate.clearance`
-with :data:`FINE`: within 1 mm of the true clearance below 1 cm) decides; the next round
+with the problem's :attr:`~hybridplan.optimize.problem.TrajectoryProblem.fine`: within 1 mm of
+the true clearance below the margin plus 1 cm) decides; the next round
 linearises at the new motion and, where the certificate falls short of the margin although every
 linearised point clears, raises the target by the shortfall. A deep collision is pushed out by
 at most :data:`PUSH` per round (a linearisation holds near its point only), and an attempt that
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...collision.certificate import FINE, positions
+from ...collision.certificate import positions
 from ...collision.gradients import pair_distance_gradients
 from ...trajectory.steps import JerkStepTrajectory
 from ..problem import TrajectoryProblem
@@ -66,6 +67,7 @@ class StepExchange:
         self.program = program
         self.checker = problem.collision
         self.margin = problem.margin
+        self.fine = problem.fine
         # (link, obstacle part, step) constrained, and the pair of every row.
         self._near_steps: set[tuple[int, int, int]] = set()
         self._row_pairs: list[tuple[int, int]] = []
@@ -81,7 +83,7 @@ class StepExchange:
         """The certified clearance of ``motion`` (m), fine near the obstacles."""
         if self.checker is None:
             return float("inf")
-        found = self.checker.clearance(motion.coeffs[None], motion.spans[None], fine=FINE)
+        found = self.checker.clearance(motion.coeffs[None], motion.spans[None], fine=self.fine)
         return float(found.certified[0])
 
     def solve(self, x0: np.ndarray, objective: Objective, budget: float | None = None) -> Attempt:
