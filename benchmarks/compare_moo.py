@@ -236,7 +236,11 @@ def variants(
     budget = size * (iterations + 1)
     default = hp.SwarmConfig(size=size, iterations=iterations, repository=repository)
     plain = hp.SwarmConfig(
-        size=size, iterations=iterations, repository=repository, time_scaling=False
+        size=size,
+        iterations=iterations,
+        repository=repository,
+        time_scaling=False,
+        fast_leaders=0.0,
     )
     out = {
         "ours CMOPSO (default)": lambda sc, s: run_ours(sc, s, default, "none"),

@@ -69,7 +69,8 @@ def _parser() -> argparse.ArgumentParser:
         dest="time_scaling",
         action="store_false",
         help="the paper's plain CMOPSO: do not offer the repository time-scaled copies "
-        "of the particles (a hybridplan addition, on by default)",
+        "of the particles, and no particles led by the fastest member (hybridplan additions, "
+        "on by default)",
     )
     p.add_argument(
         "--shape",
@@ -139,7 +140,8 @@ def _report(
     say(
         "time-scaled copies offered to the repository: "
         + (
-            "yes (not in the paper; --no-time-scaling turns it off)"
+            f"yes, and {hp.SwarmConfig.fast_leaders:.0%} of the particles led by the fastest "
+            "member (not in the paper; --no-time-scaling turns both off)"
             if args.time_scaling
             else "no (the paper's plain CMOPSO)"
         )

@@ -194,7 +194,12 @@ class SwarmConfig:
     how fast the mutation probability ``(1 - iter/(iterations-1)) ** (1/mutation_rate)`` decays.
     ``time_scaling`` (not in the paper) also offers the repository each particle rescaled in time
     onto the boundary of its kinematic limits, which costs no evaluation and brings the front's
-    fast end much closer to the true minimum time; ``False`` gives the paper's plain CMOPSO.
+    fast end much closer to the true minimum time. ``fast_leaders`` (not in the paper): this
+    share of the particles (the first ones) follows the repository's fastest feasible member
+    instead of a leader drawn from the grid, which the grid's crowding pressure would seldom
+    pick; on the paper benchmark (5 seeds) the swarm's minimum time came from 1.10 % to 0.11 %
+    above the family's exact minimum and its hypervolume from 0.9937 to 0.9962 of the exact
+    front's. ``time_scaling=False, fast_leaders=0.0`` gives the paper's plain CMOPSO.
 
     ``give_up`` (not in the paper): once this share of the iterations, and at least
     :data:`MIN_GIVE_UP` of them, has run with no feasible member in the repository, the swarm
@@ -222,9 +227,11 @@ class SwarmConfig:
     inertia_c2: float = _SIGMOID_C2
     time_scaling: bool = True
     give_up: float = 0.2
+    fast_leaders: float = 0.2
 
     def __post_init__(self) -> None:
         check_bool("swarm.time_scaling", self.time_scaling)
+        check_number("swarm.fast_leaders", self.fast_leaders, 0.0, 1.0)
         check_number("swarm.give_up", self.give_up, 0.0, 1.0, above=True)
         for name, high in (
             ("size", MAX_SWARM_SIZE),
@@ -513,8 +520,10 @@ class PlannerConfig:
         Required certified clearance between the arm and every obstacle (m), default 0.
     collision_resolution : float
         Largest motion (m) of any point of the arm between two collision samples where the
-        certificate is still inconclusive; reported clearances are within half of it. At least
-        :data:`MIN_COLLISION_RESOLUTION` (0.1 mm).
+        certificate is still inconclusive; reported clearances are within half of it, and
+        within 1 mm where they are below the margin plus 1 cm
+        (:attr:`TrajectoryProblem.fine <hybridplan.optimize.problem.TrajectoryProblem.fine>`).
+        At least :data:`MIN_COLLISION_RESOLUTION` (0.1 mm).
     self_collision : bool
         Also keep non-neighbouring link boxes apart (off by default, as in the paper). The
         clearance then certifies the obstacle distance and half of the self distance.

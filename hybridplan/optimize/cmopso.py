@@ -112,6 +112,25 @@ def select_leaders(
     return order[start[chosen] + offset]
 
 
+def choose_leaders(
+    cells: np.ndarray,
+    F: np.ndarray,
+    CV: np.ndarray,
+    config: SwarmConfig,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """One leader per particle, ``(config.size,)`` indices into the repository (grid cells
+    ``cells``, objectives ``F``, violations ``CV``): :func:`select_leaders`, except that the
+    first ``round(config.fast_leaders * config.size)`` particles follow the fastest feasible
+    member (not in the paper; none while no member is feasible)."""
+    chosen = select_leaders(cells, config.size, config.leader_pressure, rng)
+    fast = round(config.fast_leaders * config.size)
+    feasible = np.flatnonzero(CV == 0)
+    if fast and feasible.size:
+        chosen[:fast] = feasible[np.argmin(F[feasible, 0])]
+    return chosen
+
+
 def trim(cells: np.ndarray, keep: int, pressure: float, rng: np.random.Generator) -> np.ndarray:
     """Indices of ``keep`` members to retain: members are removed one by one from a cell drawn
     with probability ``~ exp(pressure * members)`` (crowded cells first)."""
@@ -248,7 +267,7 @@ def run(
     gave_up = False
     for it in range(config.iterations):
         cells = grid_cells(rep_f, config.grid_divisions, config.grid_inflation)
-        leaders = rep_x[select_leaders(cells, config.size, config.leader_pressure, rng)]
+        leaders = rep_x[choose_leaders(cells, rep_f, rep_cv, config, rng)]
         vel = velocity_update(
             vel, pos, pbest, leaders, config.inertia(it), config.cognitive, config.social, rng
         )

@@ -69,12 +69,15 @@ def add_run_options(
 
 
 def run_config(args: argparse.Namespace, time_scaling: bool = True) -> PlannerConfig:
-    """The planner configuration of parsed :func:`add_run_options` options."""
+    """The planner configuration of parsed :func:`add_run_options` options;
+    ``time_scaling=False`` is the paper's plain CMOPSO (no time-scaled copies, no fast
+    leaders)."""
     swarm = SwarmConfig(
         size=args.swarm,
         iterations=args.iterations,
         repository=args.repository,
         time_scaling=time_scaling,
+        fast_leaders=SwarmConfig.fast_leaders if time_scaling else 0.0,
     )
     return PlannerConfig(
         swarm=swarm, seed=args.seed, interval_bounds=INTERVAL_BOUNDS, refine=args.refine

@@ -179,6 +179,22 @@ def test_leaders_prefer_sparse_cells():
     assert np.all(np.isin(picks, np.arange(5)))
 
 
+def test_fast_leaders_follow_the_fastest_feasible_member():
+    cells = np.array([0, 1, 1, 2, 3, 3])
+    F = np.array([[1.0, 9.0], [2.0, 5.0], [3.0, 4.0], [4.0, 3.0], [5.0, 2.0], [6.0, 1.0]])
+    CV = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])  # the fastest is infeasible
+    config = SwarmConfig(size=10, fast_leaders=0.3)
+    drawn = cmopso.select_leaders(cells, 10, config.leader_pressure, np.random.default_rng(4))
+    chosen = cmopso.choose_leaders(cells, F, CV, config, np.random.default_rng(4))
+    np.testing.assert_array_equal(chosen[:3], [1, 1, 1])  # the fastest feasible member
+    np.testing.assert_array_equal(chosen[3:], drawn[3:])  # the rest from the grid, same draws
+    # Nothing feasible, or no share: the grid's leaders alone.
+    for cv, share in ((np.full(6, 0.5), 0.3), (CV, 0.0)):
+        plain = dataclasses.replace(config, fast_leaders=share)
+        again = cmopso.choose_leaders(cells, F, cv, plain, np.random.default_rng(4))
+        np.testing.assert_array_equal(again, drawn)
+
+
 def test_trim_empties_crowded_cells_first():
     rng = np.random.default_rng(0)
     cells = np.array([0] * 10 + [1, 2, 3])
