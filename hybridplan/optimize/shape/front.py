@@ -1,7 +1,8 @@
 """The front of both families: the paper family's members and the jerk-step family's solves.
 
 :func:`shape_front` takes the paper family's front (swarm, refined or not) and adds the richer
-family's: one minimum-time solve started from the paper front's fastest member, then
+family's: one minimum-time solve started from the paper front's fastest member (with obstacles,
+one from each of five members spread over the faster half of its durations), then
 ``ShapeConfig.points`` jerk-minimising solves at time budgets spread evenly between that minimum
 and the paper front's longest duration, each started from the previous solution slowed down to
 its budget (a feasible start: slowing a motion keeps its path and lowers every derivative). Every
@@ -100,6 +101,17 @@ class ShapeFront:
         return self.members[self.selected]
 
 
+# With obstacles the minimum time has local minima (the path can pass an obstacle in more ways
+# than one): the minimum-time solve starts from this many paper-front members, spread over the
+# fastest _START_SHARE of its durations, and the budget solves go on from the best. Measured on
+# the blocked sphere scene (seeds 0-2), the solves from the members of one front ended between
+# 8.41 and 8.71 s; the best of the fastest member alone 8.57 / 8.63 / 8.41 s, of three over the
+# fastest 30 % the same, of five over 50 % 8.52 / 8.42 / 8.41 s, for about 1 s more (a time
+# solve from a feasible start takes 0.3-0.6 s).
+_TIME_STARTS_WITH_OBSTACLES = 5
+_START_SHARE = 0.5
+
+
 def seconds_text(value: float) -> str:
     """A minimum time for messages: ``"8.4932 s"``, or ``"none feasible"`` for ``nan``."""
     return f"{value:.4f} s" if np.isfinite(value) else "none feasible"
@@ -137,7 +149,14 @@ def shape_front(
     start = time.perf_counter()
     feasible = np.flatnonzero(paper.violation == 0)
     if feasible.size:
-        starts = [int(feasible[np.argmin(paper.objectives[feasible, 0])])]
+        order = feasible[np.argsort(paper.objectives[feasible, 0], kind="stable")]
+        durations = paper.objectives[order, 0]
+        count = 1 if problem.collision is None else _TIME_STARTS_WITH_OBSTACLES
+        # With obstacles: the members nearest durations spread over the fastest share, the
+        # fastest first (its segment durations share out the steps).
+        wanted = np.linspace(0.0, _START_SHARE, count) * (durations[-1] - durations[0])
+        near = np.abs(durations[None, :] - durations[0] - wanted[:, None]).argmin(axis=1)
+        starts = list(dict.fromkeys(int(order[i]) for i in near))
     else:
         # Nothing feasible in the paper family (an obstacle on the path): bend its fastest and
         # its least violating member; every repair that succeeds joins the candidates.
