@@ -134,13 +134,24 @@ def choose_leaders(
 def trim(cells: np.ndarray, keep: int, pressure: float, rng: np.random.Generator) -> np.ndarray:
     """Indices of ``keep`` members to retain: members are removed one by one from a cell drawn
     with probability ``~ exp(pressure * members)`` (crowded cells first)."""
+    labels, inverse = np.unique(cells, return_inverse=True)
+    counts = np.bincount(inverse, minlength=labels.size)
+    # Each cell's members in index order; the occupied cells in the order of their labels.
+    order = np.argsort(inverse, kind="stable")
+    ends = np.cumsum(counts)
+    members = [order[e - n : e].tolist() for e, n in zip(ends, counts, strict=True)]
     alive = np.ones(cells.size, dtype=bool)
     for _ in range(cells.size - keep):
-        occupied, members = np.unique(cells[alive], return_counts=True)
-        weight = np.exp(pressure * (members - members.max()))  # shifted: no overflow
-        cell = occupied[rng.choice(occupied.size, p=weight / weight.sum())]
-        candidates = np.flatnonzero(alive & (cells == cell))
-        alive[candidates[rng.integers(candidates.size)]] = False
+        occupied = np.flatnonzero(counts)
+        weight = np.exp(pressure * (counts[occupied] - counts[occupied].max()))  # no overflow
+        # rng.choice(occupied.size, p=weight / weight.sum()) spelled out (the same draw): its
+        # checks of p cost more than the rest of the step.
+        cdf = (weight / weight.sum()).cumsum()
+        cdf /= cdf[-1]
+        cell = occupied[cdf.searchsorted(rng.random(), side="right")]
+        inside = members[cell]
+        alive[inside.pop(rng.integers(len(inside)))] = False
+        counts[cell] -= 1
     return np.flatnonzero(alive)
 
 

@@ -203,6 +203,27 @@ def test_trim_empties_crowded_cells_first():
     assert {10, 11, 12} <= set(kept.tolist())
 
 
+def test_trim_removes_from_a_cell_with_probability_exp_pressure_members():
+    # One removal from cells of 3 and 1 members: from the crowded cell with probability
+    # e^(3p) / (e^(3p) + e^p), then a member of that cell uniformly.
+    cells = np.array([5, 5, 9, 5])
+    pressure = 0.5
+    expected = np.exp(3 * pressure) / (np.exp(3 * pressure) + np.exp(pressure))
+    removed = np.zeros(4)
+    draws = 4000
+    for seed in range(draws):
+        kept = cmopso.trim(cells, 3, pressure, np.random.default_rng(seed))
+        removed[np.setdiff1d(np.arange(4), kept)] += 1
+    sigma = np.sqrt(expected * (1 - expected) / draws)
+    assert abs(removed[[0, 1, 3]].sum() / draws - expected) < 4 * sigma
+    assert np.all(np.abs(removed[[0, 1, 3]] / draws - expected / 3) < 4 * sigma)
+    # Down to one member per cell and below: the counts always add up, nothing twice.
+    many = np.repeat(np.arange(6), [7, 1, 3, 3, 9, 2])
+    for keep in (25, 6, 1, 0):
+        kept = cmopso.trim(many, keep, 2.0, np.random.default_rng(keep))
+        assert kept.size == keep and np.unique(kept).size == keep
+
+
 def test_swarm_with_nothing_feasible_gives_up_at_its_share_of_the_iterations():
     def never(X):
         ev = constr(X)
