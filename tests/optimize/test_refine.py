@@ -27,6 +27,7 @@ from hybridplan.config import RefineConfig
 from hybridplan.errors import InvalidInput
 from hybridplan.optimize.problem import TrajectoryProblem
 from hybridplan.optimize.refine import Refiner, reference_front, travel_start
+from hybridplan.optimize.refine.exchange import ExchangeLoop
 from hybridplan.robot import puma560_link_boxes
 from hybridplan.trajectory.limits import critical_points
 from hybridplan.trajectory.spline import build_batch
@@ -479,6 +480,54 @@ def test_refinement_with_obstacles_never_loses_ground(scene):
     assert problem.certified_clearance(sol.intervals[None])[0] > problem.margin
     assert dense_clearance(checker, problem, sol.intervals) > problem.margin
     assert_dense_feasible(problem, sol.intervals)
+
+
+def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iterate(
+    scene_c_members,
+):
+    """In a trust region the NLP takes each working-set distance linearised at the round's
+    iterate: at that iterate it equals coal's distance at the spline's configuration (scipy's
+    BSpline, an independent construction), and its slope along a change of the intervals
+    equals the central difference of coal's distances; away from it it errs to second order."""
+    problem, members = scene_c_members
+    checker = problem.collision
+    loop = ExchangeLoop(problem, RefineConfig())
+    h = members[1]
+    target = problem.margin + 0.002
+    built, _, distances = loop._working_sets(h, target, None)
+    held = loop._held(distances, built, target, True, 1.0)
+    assert held is not None and held.gradient is not None and len(held.pairs) >= 3
+    values, callback = loop.nlp.distance_values(held)
+    assert callback is None  # no coal inside Ipopt
+    g = ca.Function("g", [loop.nlp._h], [values])
+    spline = problem.spline(h)
+    starts = np.concatenate([[0.0], np.cumsum(built.intervals[0])])
+
+    def exact(hh: np.ndarray) -> np.ndarray:
+        s = problem.spline(hh)
+        begin = np.concatenate([[0.0], np.cumsum(problem.build(hh[None]).intervals[0])])
+        t = begin[held.span] + held.x * np.diff(begin)[held.span]
+        Q = s(t, 0)
+        return np.array([checker.pair(q, b, o).distance for q, (b, o) in zip(Q, held.pairs)])
+
+    t = starts[held.span] + held.x * np.diff(starts)[held.span]
+    assert np.max(np.abs(spline(t, 0) - held.at)) < 1e-9
+    np.testing.assert_allclose(np.asarray(g(h)).ravel(), exact(h), rtol=0, atol=1e-9)
+    direction = np.random.default_rng(5).normal(size=h.size) * h
+    eps = 1e-6
+    slope = (np.asarray(g(h + eps * direction) - g(h - eps * direction)).ravel()) / (2 * eps)
+    central = (exact(h + eps * direction) - exact(h - eps * direction)) / (2 * eps)
+    np.testing.assert_allclose(slope, central, rtol=1e-4, atol=1e-5)
+    # Away from the iterate the error is of second order: halving a step of 1 % of the
+    # intervals quarters it (where it is above GJK's noise).
+    errors = [
+        np.abs(np.asarray(g(h + step)).ravel() - exact(h + step))
+        for step in (0.01 * direction, 0.005 * direction)
+    ]
+    clear = errors[0] > 1e-6
+    assert clear.any()
+    ratio = errors[0][clear] / errors[1][clear]
+    assert np.all((ratio > 3.0) & (ratio < 5.0)), ratio
 
 
 @pytest.mark.parametrize("rounds", [1, 2])

@@ -25,6 +25,15 @@ accepted step and shrinks after a refused one, and the points of refused steps s
 working sets. A feasible start can therefore only improve, and a solve that ends inside the
 region with nothing gained shows that its round's NLP has no descent direction there. An
 infeasible start (a repair) takes every step, without a region, until an iterate is feasible.
+
+Within a region the distances are linearised in the configurations at the round's iterate
+(``d0 + g . (q(h) - q0)`` per working-set point, ``g`` coal's exact gradient), so Ipopt runs on
+CasADi expressions alone; a repair's long steps keep coal inside Ipopt (a callback with its
+exact Jacobian). The linearisation agrees with the exact distances in value and gradient at
+the iterate, so a stationary point there is one of the exact round too; an accepted step that
+ends inside the region ends the solve only where the linearisation is within
+:data:`_MODEL_TOL` of the exact distances at the new iterate, else the next round linearises
+there.
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ import math
 
 import numpy as np
 
+from ...collision.gradients import pair_distance_gradients
 from ...config import RefineConfig
 from ...errors import InvalidInput
 from ...trajectory.limits import critical_points
@@ -63,6 +73,14 @@ _TRUST_MIN = 1e-7
 # (hold 1); when that alone stops Ipopt, one more round lets each close the gap to the margin by
 # half (hold 0.5), so that "no descent direction" is not an artefact of the holding.
 _HOLD_RELAXED = 0.5
+# A feasible iterate's rounds take its distances linearised in the configurations (value and
+# exact gradient at each working-set point, no coal call inside Ipopt); an accepted step that
+# ends inside the region is a stationary point of the round's exact-distance NLP, and ends the
+# solve, only when the linearised distances are within this (m) of coal's at the new iterate.
+# Measured on 16 members of scene (c)'s front (seed 0, jerk at each duration): 16.0 s, 103
+# rounds and a mean jerk gain of 2.08 % with coal inside Ipopt; 9.6 s, 85 rounds and 2.69 %
+# linearised (1e-5: 11.4 s, 99 rounds, 2.69 %; no such check: 6.8 s, 54 rounds, 2.53 %).
+_MODEL_TOL = 1e-4
 
 
 class ExchangeLoop:
@@ -172,7 +190,7 @@ class ExchangeLoop:
                 current, best, hold = candidate, found, 1.0
                 radius = min(_TRUST_MAX, radius * _GROW)
                 built, limits, distances = self._working_sets(current, target, distances)
-                if inside and solved:
+                if inside and solved and self._model_error(held, built) <= _MODEL_TOL:
                     message = f"Ipopt: {status}; {round_} rounds"
                     outcome = SolveOutcome.CONVERGED
                     return Solution(current, best, outcome, status, iterations, round_, message)
@@ -210,6 +228,18 @@ class ExchangeLoop:
         (with the points of ``previous``)."""
         built = self.problem.build(h[None])
         return built, self._limit_set(built), self._distance_set(built, target, previous)
+
+    def _model_error(self, held: DistanceSet | None, built: Construction) -> float:
+        """The largest error (m) of a round's linearised distances at the iterate ``built``
+        (0 without linearised rows)."""
+        if held is None or held.gradient is None or held.at is None or held.value is None:
+            return 0.0
+        checker = self.problem.collision
+        assert checker is not None
+        Q = _configurations(built, held)
+        exact = checker.pair_batch(Q, held.pairs)[0]
+        model = held.value + np.sum(held.gradient * (Q - held.at), axis=1)
+        return float(np.max(np.abs(exact - model), initial=0.0))
 
     def _raised(self, target: float, found: Evaluation) -> float:
         """The distance target after a step whose exact check is ``found``: where the step
@@ -338,18 +368,27 @@ class ExchangeLoop:
         the ``target`` where the iterate is infeasible; else the target at points at least that
         far, and ``margin + hold * (d - margin)`` at points closer (``d`` the iterate's own
         distance there), so that a feasible iterate satisfies its round's NLP and Ipopt starts
-        from a feasible point."""
+        from a feasible point. A feasible iterate's set also carries its distances' values and
+        exact gradients at the points: its round constrains their linearisation."""
         if distances is None or not distances.pairs or not feasible:
             return distances
         checker = self.problem.collision
         assert checker is not None  # distance sets come only from a checker
-        coeffs = built.coeffs[0][distances.span]  # (K, 6, dof)
-        powers = distances.x[:, None] ** np.arange(coeffs.shape[1])
-        Q = np.einsum("kp,kpd->kd", powers, coeffs)
-        now = checker.pair_batch(Q, distances.pairs)[0]
+        Q = _configurations(built, distances)
+        now, gradient = pair_distance_gradients(checker, Q, distances.pairs)
+        # Touching shapes can leave GJK without a normal: no descent direction there.
+        gradient[~np.all(np.isfinite(gradient), axis=1)] = 0.0
         margin = self.problem.margin
         bound = np.where(now >= target, target, margin + hold * np.maximum(now - margin, 0.0))
-        return DistanceSet(distances.span, distances.x, distances.pairs, bound)
+        return DistanceSet(distances.span, distances.x, distances.pairs, bound, Q, now, gradient)
+
+
+def _configurations(built: Construction, points: DistanceSet) -> np.ndarray:
+    """``(K, dof)``: the configurations of one iterate (its spline ``built``) at the points of
+    ``points``."""
+    coeffs = built.coeffs[0][points.span]  # (K, 6, dof)
+    powers = points.x[:, None] ** np.arange(coeffs.shape[1])
+    return np.einsum("kp,kpd->kd", powers, coeffs)
 
 
 def _better(found: Evaluation, best: Evaluation, minimise: Objective, budget: float) -> bool:

@@ -2,9 +2,11 @@
 
 CasADi differentiates the symbolic spline (:mod:`hybridplan.trajectory.symbolic`) exactly, so
 the objectives, the budget and the limits at the working set's critical points come with exact
-derivatives; the distances come from coal through
-:class:`hybridplan.collision.gradients.DistanceCallback` with their own exact Jacobian. The
-exchange loop (:mod:`.exchange`) chooses the working sets and decides with the exact check.
+derivatives. The distances are either linearised in the configurations at the round's iterate
+(value and coal's exact gradient there: :attr:`DistanceSet.gradient`) or come from coal at
+every Ipopt iterate through :class:`hybridplan.collision.gradients.DistanceCallback` with their
+own exact Jacobian. The exchange loop (:mod:`.exchange`) chooses the working sets and decides
+with the exact check.
 """
 
 from __future__ import annotations
@@ -44,12 +46,20 @@ class LimitSet:
 @dataclass(frozen=True)
 class DistanceSet:
     """Clearance minima imposed in a round, ``(K,)`` each, and the least distance (m) the round
-    allows at each (``bound``: the target, or less where the current iterate is closer)."""
+    allows at each (``bound``: the target, or less where the current iterate is closer).
+
+    Where the round linearises the distances (a feasible iterate in its trust region): ``at``
+    the iterate's configurations ``(K, dof)`` at the points, ``value`` its distances ``(K,)``
+    there and ``gradient`` their gradients ``(K, dof)`` (m/rad); ``None``: coal is asked at every
+    Ipopt iterate (a callback)."""
 
     span: np.ndarray
     x: np.ndarray
     pairs: list[tuple[int, int]]
     bound: np.ndarray
+    at: np.ndarray | None = None
+    value: np.ndarray | None = None
+    gradient: np.ndarray | None = None
 
 
 class EpsilonNLP:
@@ -123,6 +133,20 @@ class EpsilonNLP:
         half = self.problem.band_scale[order, limits.joint]
         return (values * per_time - ca.DM(mid)) / ca.DM(half)
 
+    def distance_values(self, distances: DistanceSet) -> tuple[ca.MX, DistanceCallback | None]:
+        """The distances ``(K, 1)`` a round constrains, as expressions of the intervals: their
+        linearisation ``d0 + g . (q(h) - q0)`` where ``distances`` carries one, else coal's
+        through a callback (returned too: it must outlive the solver)."""
+        rows = ca.DM(self.rows(distances.span, distances.x))
+        configurations = ca.mtimes(rows, self._coeffs)  # (K, dof)
+        if distances.gradient is not None:
+            assert distances.at is not None and distances.value is not None
+            step = configurations - ca.DM(distances.at)
+            return ca.DM(distances.value) + ca.sum2(ca.DM(distances.gradient) * step), None
+        assert self.problem.collision is not None  # distance pairs come only from a checker
+        callback = DistanceCallback(self.problem.collision, distances.pairs)
+        return callback(ca.vec(configurations.T)), callback
+
     def build(
         self,
         limits: LimitSet,
@@ -133,7 +157,6 @@ class EpsilonNLP:
         """The solver of one round and its constraint bounds ``(lbg, ubg)``: minimise
         ``minimise`` with the other objective at most ``budget`` (``inf``: unbounded), the
         working set's limits inside their bands and its distances above their target."""
-        problem = self.problem
         parts: list[ca.MX] = []
         lower: list[np.ndarray | list[float]] = []
         upper: list[np.ndarray | list[float]] = []
@@ -147,11 +170,8 @@ class EpsilonNLP:
             upper.append([budget])
         callback = None
         if distances is not None and distances.pairs:
-            rows = ca.DM(self.rows(distances.span, distances.x))
-            configurations = ca.mtimes(rows, self._coeffs)  # (K, dof)
-            assert problem.collision is not None  # distance pairs come only from a checker
-            callback = DistanceCallback(problem.collision, distances.pairs)
-            parts.append(callback(ca.vec(configurations.T)))
+            values, callback = self.distance_values(distances)
+            parts.append(values)
             lower.append(distances.bound)
             upper.append(np.full(len(distances.pairs), np.inf))
         objective = self._jerk if minimise == "jerk" else self._duration
