@@ -500,18 +500,17 @@ def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iter
     values, callback = loop.nlp.distance_values(held)
     assert callback is None  # no coal inside Ipopt
     g = ca.Function("g", [loop.nlp._h], [values])
-    spline = problem.spline(h)
-    starts = np.concatenate([[0.0], np.cumsum(built.intervals[0])])
+
+    def configurations(hh: np.ndarray) -> np.ndarray:
+        """The working-set points of the spline of ``hh``, sampled by scipy's BSpline."""
+        begin = np.concatenate([[0.0], np.cumsum(problem.build(hh[None]).intervals[0])])
+        return problem.spline(hh)(begin[held.span] + held.x * np.diff(begin)[held.span], 0)
 
     def exact(hh: np.ndarray) -> np.ndarray:
-        s = problem.spline(hh)
-        begin = np.concatenate([[0.0], np.cumsum(problem.build(hh[None]).intervals[0])])
-        t = begin[held.span] + held.x * np.diff(begin)[held.span]
-        Q = s(t, 0)
+        Q = configurations(hh)
         return np.array([checker.pair(q, b, o).distance for q, (b, o) in zip(Q, held.pairs)])
 
-    t = starts[held.span] + held.x * np.diff(starts)[held.span]
-    assert np.max(np.abs(spline(t, 0) - held.at)) < 1e-9
+    assert np.max(np.abs(configurations(h) - held.at)) < 1e-9
     np.testing.assert_allclose(np.asarray(g(h)).ravel(), exact(h), rtol=0, atol=1e-9)
     direction = np.random.default_rng(5).normal(size=h.size) * h
     eps = 1e-6
