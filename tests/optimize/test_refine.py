@@ -529,6 +529,42 @@ def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iter
     assert np.all((ratio > 3.0) & (ratio < 5.0)), ratio
 
 
+@pytest.mark.parametrize("minimise", ["jerk", "time"])
+def test_a_linearised_rounds_shared_graph_is_the_rounds_own_nlp(scene_c_members, minimise):
+    """A round with linearised distances is solved on a graph shared by every round of its
+    sizes, its working sets as parameters: its objective, its rows and their Jacobian equal
+    those of the round's own expressions (built from the working sets directly), and the rows
+    it has room for beyond them are free."""
+    problem, members = scene_c_members
+    loop = ExchangeLoop(problem, RefineConfig())
+    nlp = loop.nlp
+    for h in members:
+        target = problem.margin + 0.002
+        built, limits, distances = loop._working_sets(h, target, None)
+        held = loop._held(distances, built, target, True, 1.0)
+        assert held is not None and held.gradient is not None
+        budget = float(built.duration[0]) if minimise == "jerk" else float(built.jerk_objective[0])
+        solver, lbg, ubg = nlp.build(limits, held, minimise, budget)
+        (graph,) = [g for g in nlp._graphs.values() if g.solver is solver.solver]
+        f, g = (np.asarray(v).ravel() for v in graph.function(h, solver.parameters))
+        own_objective = nlp._jerk if minimise == "jerk" else nlp._duration
+        other = nlp._duration if minimise == "jerk" else nlp._jerk
+        own_rows = ca.vertcat(nlp._limit_values(limits), other, nlp.distance_values(held)[0])
+        own = ca.Function("own", [nlp._h], [own_objective, own_rows, ca.jacobian(own_rows, nlp._h)])
+        f0, g0, J0 = (np.asarray(v) for v in own(h))
+        k, n = limits.span.size, len(held.pairs)
+        used = np.r_[:k, graph.k_lim : graph.k_lim + 1 + n]
+        np.testing.assert_allclose(f, f0.ravel(), rtol=1e-12)
+        np.testing.assert_allclose(g[used], g0.ravel(), rtol=0, atol=1e-12)
+        rows = graph.function(nlp._h, solver.parameters)[1]
+        jacobian = ca.Function("J", [nlp._h], [ca.jacobian(rows, nlp._h)])
+        np.testing.assert_allclose(np.asarray(jacobian(h))[used], J0, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(lbg[used[k:]][1:], held.bound)
+        assert ubg[graph.k_lim] == budget
+        free = np.setdiff1d(np.arange(g.size), used)
+        assert np.all(np.isinf(lbg[free])) and np.all(np.isinf(ubg[free]))
+
+
 @pytest.mark.parametrize("rounds", [1, 2])
 def test_a_kept_member_says_whether_it_was_shown_optimal(scene_c_members, rounds):
     """With few rounds a solve may end before any step is accepted: the member is then kept, as

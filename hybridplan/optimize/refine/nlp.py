@@ -5,8 +5,9 @@ the objectives, the budget and the limits at the working set's critical points c
 derivatives. The distances are either linearised in the configurations at the round's iterate
 (value and coal's exact gradient there: :attr:`DistanceSet.gradient`) or come from coal at
 every Ipopt iterate through :class:`hybridplan.collision.gradients.DistanceCallback` with their
-own exact Jacobian. The exchange loop (:mod:`.exchange`) chooses the working sets and decides
-with the exact check.
+own exact Jacobian. A round with linearised distances is solved on a graph built once for its
+working sets' sizes, the sets as its parameters; any other round builds its own NLP. The
+exchange loop (:mod:`.exchange`) chooses the working sets and decides with the exact check.
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ class EpsilonNLP:
         self._n_spans = n + 1
         self._mid = problem.band_mid  # (4, dof)
         self._previous: ca.Function | None = None
+        # The graphs of linearised rounds, by their rows (limits, distances).
+        self._graphs: dict[tuple[int, int], _LinearisedGraph] = {}
 
     def rows(self, span: np.ndarray, x: np.ndarray) -> np.ndarray:
         """``W (K, 6 S)`` with ``W @ coeffs`` the positions at ``(span, x)``."""
@@ -156,7 +159,12 @@ class EpsilonNLP:
     ) -> tuple[RoundSolver, np.ndarray, np.ndarray]:
         """The solver of one round and its constraint bounds ``(lbg, ubg)``: minimise
         ``minimise`` with the other objective at most ``budget`` (``inf``: unbounded), the
-        working set's limits inside their bands and its distances above their target."""
+        working set's limits inside their bands and its distances above their target.
+
+        A round with linearised distances (:attr:`DistanceSet.gradient`) takes a graph built
+        once for its working sets' sizes (:meth:`_linearised`); any other builds its own."""
+        if distances is not None and distances.pairs and distances.gradient is not None:
+            return self._linearised(limits, distances, minimise, budget)
         parts: list[ca.MX] = []
         lower: list[np.ndarray | list[float]] = []
         upper: list[np.ndarray | list[float]] = []
@@ -176,7 +184,17 @@ class EpsilonNLP:
             upper.append(np.full(len(distances.pairs), np.inf))
         objective = self._jerk if minimise == "jerk" else self._duration
         g = ca.vertcat(*parts) if parts else ca.MX(0, 1)
-        options: dict[str, bool | int | float | str] = {
+        solver = ca.nlpsol(
+            "refine", "ipopt", {"x": self._h, "f": objective, "g": g}, self._options()
+        )
+        # CasADi caches the spline's derivative functions only while a solver using them lives:
+        # holding the previous solver until the next one is built saves ~0.1 s per build.
+        self._previous = solver
+        # CasADi holds no reference to a Python callback: keep it alive with the solver.
+        return RoundSolver(solver, callback), np.concatenate(lower), np.concatenate(upper)
+
+    def _options(self) -> dict[str, bool | int | float | str]:
+        return {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -187,25 +205,168 @@ class EpsilonNLP:
             "ipopt.max_wall_time": _MAX_WALL_TIME,
             # Quasi-Newton: coal's distances have no second derivatives, and without obstacles
             # it was measured as fast to converge as the exact Hessian over the paper
-            # benchmark's front (11 vs 12 iterations), at a third less time.
+            # benchmark's front (11 vs 12 iterations), at a third less time (and with
+            # linearised distances the exact Hessian was 1.2 times slower).
             "ipopt.hessian_approximation": "limited-memory",
         }
-        solver = ca.nlpsol("refine", "ipopt", {"x": self._h, "f": objective, "g": g}, options)
-        # CasADi caches the spline's derivative functions only while a solver using them lives:
-        # holding the previous solver until the next one is built saves ~0.1 s per build.
-        self._previous = solver
-        # CasADi holds no reference to a Python callback: keep it alive with the solver.
-        return RoundSolver(solver, callback), np.concatenate(lower), np.concatenate(upper)
+
+    def _linearised(
+        self, limits: LimitSet, distances: DistanceSet, minimise: Objective, budget: float
+    ) -> tuple[RoundSolver, np.ndarray, np.ndarray]:
+        """:meth:`build` for linearised distances: the graph of the working sets' sizes, each
+        rounded up to a multiple of :data:`_ROWS`, with the round's sets as its parameters (the
+        rows beyond them are free and constant)."""
+        k_lim = -(-max(limits.span.size, 1) // _ROWS) * _ROWS
+        k_dist = -(-len(distances.pairs) // _ROWS) * _ROWS
+        graph = self._graphs.get((k_lim, k_dist))
+        if graph is None:
+            graph = self._graphs[(k_lim, k_dist)] = _LinearisedGraph(self, k_lim, k_dist)
+        p, lbg, ubg = graph.parameters(limits, distances, minimise, budget)
+        return RoundSolver(graph.solver, None, p), lbg, ubg
+
+
+# (6, 6): p! / (p - t)! at row p, column t (0 where t > p).
+_FALLING = np.array([[float(math.perm(p, t)) for t in range(N_COEFFS)] for p in range(N_COEFFS)])
+# A linearised round's graph has room for a multiple of this many limit and distance rows.
+# Measured on scene (c) (seed 0, refine="all", 574 rounds): 75.3 s with one NLP built per
+# round, 64.7 s with the shared graphs (the same front); 4, 8, 16 or 32 rows made no difference
+# beyond the noise on 16 of its members.
+_ROWS = 16
+
+
+class _LinearisedGraph:
+    """The NLP of a round with at most ``k_lim`` limit rows and ``k_dist`` linearised distance
+    rows, every one of them given by parameters: built once, solved by every such round.
+
+    The same NLP as :meth:`EpsilonNLP.build` builds: a limit row selects its span and joint's
+    Taylor coefficients ``b`` (one-hot over span x joint), shifts them by its derivative order
+    with the falling factorials (``c_e = (e + r)! / e! b_{e + r}``), takes the value at one
+    Newton step from ``x0`` (the first two derivatives there as weights on ``b``), divides by
+    its span's length to the power ``r`` and normalises by its band; the objective and the
+    budget row weigh the duration and the jerk; a distance row is ``d0 + g . (W c - q0)``.
+    """
+
+    def __init__(self, nlp: EpsilonNLP, k_lim: int, k_dist: int) -> None:
+        self.k_lim, self.k_dist = k_lim, k_dist
+        S = self.n_spans = nlp._n_spans
+        dof = nlp.problem.dof
+        self.names = ["select", "shift", "slope", "bend", "x0", "interior", "spans", "order"]
+        self.names += ["mid", "half", "weights", "rows", "at", "gradient", "value"]
+        self.shapes = {
+            "select": (k_lim, S * dof),
+            "shift": (k_lim, N_COEFFS * N_COEFFS),  # column e * 6 + p: weight of b_p in c_e
+            "slope": (k_lim, N_COEFFS),
+            "bend": (k_lim, N_COEFFS),
+            "x0": (k_lim, 1),
+            "interior": (k_lim, 1),
+            "spans": (k_lim, S),
+            "order": (k_lim, 4),  # one-hot over the derivative order 0..3
+            "mid": (k_lim, 1),
+            "half": (k_lim, 1),
+            "weights": (4, 1),  # objective: duration, jerk; budget row: duration, jerk
+            "rows": (k_dist, N_COEFFS * S),
+            "at": (k_dist, dof),
+            "gradient": (k_dist, dof),
+            "value": (k_dist, 1),
+        }
+        coeffs = nlp._coeffs  # (6 S, dof): row power * S + span
+        # (S dof, 6): row span + S joint, column power.
+        B = ca.horzcat(*[ca.vec(coeffs[p * S : (p + 1) * S, :]) for p in range(N_COEFFS)])
+        P = {name: ca.MX.sym(name, *self.shapes[name]) for name in self.names}
+        b = ca.mtimes(P["select"], B)  # (k_lim, 6)
+        c = [ca.sum2(b * P["shift"][:, e * N_COEFFS : (e + 1) * N_COEFFS]) for e in range(6)]
+        slope, bend = ca.sum2(b * P["slope"]), ca.sum2(b * P["bend"])
+        interior = P["interior"]
+        x = P["x0"] - interior * slope / (interior * bend + (1.0 - interior))
+        value = c[-1]
+        for e in range(N_COEFFS - 2, -1, -1):
+            value = value * x + c[e]
+        inv = 1.0 / ca.mtimes(P["spans"], nlp._spans)
+        order = P["order"]
+        per_time = order[:, 0] + inv * (order[:, 1] + inv * (order[:, 2] + inv * order[:, 3]))
+        limit_rows = (value * per_time - P["mid"]) / P["half"]
+        w = P["weights"]
+        objective = w[0] * nlp._duration + w[1] * nlp._jerk
+        budget_row = w[2] * nlp._duration + w[3] * nlp._jerk
+        q = ca.mtimes(P["rows"], coeffs)  # (k_dist, dof)
+        distance_rows = P["value"] + ca.sum2(P["gradient"] * (q - P["at"]))
+        g = ca.vertcat(limit_rows, budget_row, distance_rows)
+        p = ca.vertcat(*[ca.vec(P[name]) for name in self.names])
+        problem = {"x": nlp._h, "p": p, "f": objective, "g": g}
+        self.solver = ca.nlpsol("refine_linearised", "ipopt", problem, nlp._options())
+        # The objective and the constraints of the intervals and the parameters.
+        self.function = ca.Function("round", [nlp._h, p], [objective, g])
+        self.mid_band, self.half_band = nlp._mid, nlp.problem.band_scale
+        self.rows = nlp.rows
+
+    def parameters(
+        self, limits: LimitSet, distances: DistanceSet, minimise: Objective, budget: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The parameter vector of one round and its ``(lbg, ubg)``."""
+        S, k = self.n_spans, limits.span.size
+        values = {name: np.zeros(shape) for name, shape in self.shapes.items()}
+        rows = np.arange(k)
+        order = limits.order
+        values["select"][rows, limits.span + S * limits.joint] = 1.0
+        power = np.arange(N_COEFFS)
+        for e in range(N_COEFFS):
+            p = e + order  # the coefficient that becomes c_e, with (e + r)! / e!
+            ok = p < N_COEFFS
+            values["shift"][rows[ok], e * N_COEFFS + p[ok]] = _FALLING[p[ok], order[ok]]
+        x0 = limits.x
+        for name, extra in (("slope", 1), ("bend", 2)):
+            # d^(r + extra) / dx^(r + extra) of sum_p b_p x^p at x0, as weights on b_p.
+            total = (order + extra)[:, None]
+            exponent = np.maximum(power[None, :] - total, 0)
+            falling = _FALLING[power[None, :], np.minimum(total, N_COEFFS - 1)]
+            values[name][:k] = np.where(
+                power[None, :] >= total, falling * x0[:, None] ** exponent, 0.0
+            )
+        interior = (x0 > 0.0) & (x0 < 1.0) & (np.abs(limits.curvature) > 1e-12)
+        values["x0"][:k, 0] = x0
+        values["interior"][:k, 0] = interior
+        values["spans"][rows, limits.span] = 1.0
+        values["spans"][k:, 0] = 1.0  # free rows: any span, order 0
+        values["order"][rows, order] = 1.0
+        values["order"][k:, 0] = 1.0
+        values["mid"][:k, 0] = self.mid_band[order, limits.joint]
+        values["half"][:, 0] = 1.0
+        values["half"][:k, 0] = self.half_band[order, limits.joint]
+        jerk = minimise == "jerk"
+        values["weights"][:, 0] = [0.0, 1.0, 1.0, 0.0] if jerk else [1.0, 0.0, 0.0, 1.0]
+        n = len(distances.pairs)
+        values["rows"][:n] = self.rows(distances.span, distances.x)
+        values["at"][:n] = distances.at
+        values["gradient"][:n] = distances.gradient
+        values["value"][:n, 0] = distances.value
+        p = np.concatenate([values[name].ravel(order="F") for name in self.names])
+        free_lim = np.full(self.k_lim - k, np.inf)
+        free_dist = np.full(self.k_dist - n, np.inf)
+        lbg = np.concatenate(
+            [np.full(k, -1.0 + _BACKOFF), -free_lim, [-np.inf], distances.bound, -free_dist]
+        )
+        ubg = np.concatenate(
+            [np.full(k, 1.0 - _BACKOFF), free_lim, [budget], np.full(n, np.inf), free_dist]
+        )
+        return p, lbg, ubg
 
 
 class RoundSolver:
-    """An ``nlpsol`` together with the Python callback it calls."""
+    """An ``nlpsol`` together with the Python callback it calls and its parameters."""
 
-    def __init__(self, solver: ca.Function, callback: DistanceCallback | None) -> None:
+    def __init__(
+        self,
+        solver: ca.Function,
+        callback: DistanceCallback | None,
+        parameters: np.ndarray | None = None,
+    ) -> None:
         self.solver = solver
         self.callback = callback
+        self.parameters = parameters
 
     def __call__(self, **kwargs: np.ndarray | float) -> dict:
+        if self.parameters is not None:
+            kwargs["p"] = self.parameters
         return self.solver(**kwargs)
 
     def stats(self) -> dict:
