@@ -494,12 +494,16 @@ def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iter
     loop = ExchangeLoop(problem, RefineConfig())
     h = members[1]
     target = problem.margin + 0.002
-    built, _, distances = loop._working_sets(h, target, None)
+    built, limits, distances = loop._working_sets(h, target, None)
     held = loop._held(distances, built, target, True, 1.0)
     assert held is not None and held.gradient is not None and len(held.pairs) >= 3
-    values, callback = loop.nlp.distance_values(held)
-    assert callback is None  # no coal inside Ipopt
-    g = ca.Function("g", [loop.nlp._h], [values])
+    solver, _, _ = loop.nlp.build(limits, held, "jerk", float(built.duration[0]))
+    assert solver.callback is None  # no coal inside Ipopt
+    (graph,) = loop.nlp._graphs.values()
+    # The round's distance rows follow its limit rows and its budget row.
+    first = graph.k_lim + 1
+    rows = graph.function(loop.nlp._h, solver.parameters)[1][first : first + len(held.pairs)]
+    g = ca.Function("g", [loop.nlp._h], [rows])
 
     def configurations(hh: np.ndarray) -> np.ndarray:
         """The working-set points of the spline of ``hh``, sampled by scipy's BSpline."""
@@ -549,7 +553,9 @@ def test_a_linearised_rounds_shared_graph_is_the_rounds_own_nlp(scene_c_members,
         f, g = (np.asarray(v).ravel() for v in graph.function(h, solver.parameters))
         own_objective = nlp._jerk if minimise == "jerk" else nlp._duration
         other = nlp._duration if minimise == "jerk" else nlp._jerk
-        own_rows = ca.vertcat(nlp._limit_values(limits), other, nlp.distance_values(held)[0])
+        q = ca.mtimes(ca.DM(nlp.rows(held.span, held.x)), nlp._coeffs)  # (K, dof)
+        own_distances = ca.DM(held.value) + ca.sum2(ca.DM(held.gradient) * (q - ca.DM(held.at)))
+        own_rows = ca.vertcat(nlp._limit_values(limits), other, own_distances)
         own = ca.Function("own", [nlp._h], [own_objective, own_rows, ca.jacobian(own_rows, nlp._h)])
         f0, g0, J0 = (np.asarray(v) for v in own(h))
         k, n = limits.span.size, len(held.pairs)

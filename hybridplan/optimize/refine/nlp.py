@@ -43,6 +43,12 @@ class LimitSet:
     x: np.ndarray
     curvature: np.ndarray  # the x-derivative of the derivative's slope there (0 at a flat point)
 
+    @property
+    def newton(self) -> np.ndarray:
+        """``(K,)`` mask of the points whose value is taken one Newton step on: interior points
+        with a usable curvature (not at an inflection)."""
+        return (self.x > 0.0) & (self.x < 1.0) & (np.abs(self.curvature) > 1e-12)
+
 
 @dataclass(frozen=True)
 class DistanceSet:
@@ -126,8 +132,7 @@ class EpsilonNLP:
             return out
 
         x0 = ca.DM(limits.x)
-        # Newton only at interior points with a usable curvature (not at an inflection).
-        interior = (limits.x > 0.0) & (limits.x < 1.0) & (np.abs(limits.curvature) > 1e-12)
+        interior = limits.newton
         step = derivative(1, x0) / ca.if_else(ca.DM(interior), derivative(2, x0), 1.0)
         x = x0 - step * ca.DM(interior.astype(float))
         values = derivative(0, x)
@@ -135,20 +140,6 @@ class EpsilonNLP:
         mid = self._mid[order, limits.joint]
         half = self.problem.band_scale[order, limits.joint]
         return (values * per_time - ca.DM(mid)) / ca.DM(half)
-
-    def distance_values(self, distances: DistanceSet) -> tuple[ca.MX, DistanceCallback | None]:
-        """The distances ``(K, 1)`` a round constrains, as expressions of the intervals: their
-        linearisation ``d0 + g . (q(h) - q0)`` where ``distances`` carries one, else coal's
-        through a callback (returned too: it must outlive the solver)."""
-        rows = ca.DM(self.rows(distances.span, distances.x))
-        configurations = ca.mtimes(rows, self._coeffs)  # (K, dof)
-        if distances.gradient is not None:
-            assert distances.at is not None and distances.value is not None
-            step = configurations - ca.DM(distances.at)
-            return ca.DM(distances.value) + ca.sum2(ca.DM(distances.gradient) * step), None
-        assert self.problem.collision is not None  # distance pairs come only from a checker
-        callback = DistanceCallback(self.problem.collision, distances.pairs)
-        return callback(ca.vec(configurations.T)), callback
 
     def build(
         self,
@@ -178,8 +169,11 @@ class EpsilonNLP:
             upper.append([budget])
         callback = None
         if distances is not None and distances.pairs:
-            values, callback = self.distance_values(distances)
-            parts.append(values)
+            rows = ca.DM(self.rows(distances.span, distances.x))
+            configurations = ca.mtimes(rows, self._coeffs)  # (K, dof)
+            assert self.problem.collision is not None  # distance pairs come only from a checker
+            callback = DistanceCallback(self.problem.collision, distances.pairs)
+            parts.append(callback(ca.vec(configurations.T)))
             lower.append(distances.bound)
             upper.append(np.full(len(distances.pairs), np.inf))
         objective = self._jerk if minimise == "jerk" else self._duration
@@ -322,9 +316,8 @@ class _LinearisedGraph:
             values[name][:k] = np.where(
                 power[None, :] >= total, falling * x0[:, None] ** exponent, 0.0
             )
-        interior = (x0 > 0.0) & (x0 < 1.0) & (np.abs(limits.curvature) > 1e-12)
         values["x0"][:k, 0] = x0
-        values["interior"][:k, 0] = interior
+        values["interior"][:k, 0] = limits.newton
         values["spans"][rows, limits.span] = 1.0
         values["spans"][k:, 0] = 1.0  # free rows: any span, order 0
         values["order"][rows, order] = 1.0
