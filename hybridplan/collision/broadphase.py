@@ -126,6 +126,7 @@ class PairBounds:
                 own = np.swapaxes(own, 1, 2)  # (k, L, B)
                 box = self.boxes
                 low[..., box] = np.maximum(low[..., box], own - self.link_outer[:, None])
+                low[..., box] = np.maximum(low[..., box], self._separating_gap(rot, centre))
                 high[..., box] = np.minimum(high[..., box], own)
             lower = low.reshape(rot.shape[0], -1)
             upper = high.reshape(rot.shape[0], -1)
@@ -141,6 +142,37 @@ class PairBounds:
                 [upper, 0.5 * (gap - self.link_inner[a] - self.link_inner[b])], 1
             )
         return lower, upper
+
+    def _separating_gap(self, rot: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        """``(k, L, B)``: the widest gap between each link box and each box obstacle along the
+        six face normals of the two boxes; where positive, a lower bound on their distance (the
+        two shapes lie on either side of a slab that wide), elsewhere ``-inf``.
+
+        The bound from the obstacle's bounding sphere ignores the box's shape (1.6 cm short of
+        GJK's distance in the median for the pairs within 10 cm on scene (c)); along a face
+        normal the gap is exact wherever the closest points lie on that face."""
+        # Written out per axis pair over whole (k, L, B) arrays: einsum over the 3 x 3 axes
+        # cost more than the GJK calls the bound saves (1.1 s of a 6 s run on scene (c)).
+        ob = self.box_rot[None, None]  # (1, 1, B, 3, 3)
+        lk = rot[:, :, None]  # (k, L, 1, 3, 3)
+        rel = centre[:, :, None, :] - self.box_centre  # (k, L, B, 3)
+        # M[i][j]: obstacle axis i against link axis j; off[i]: the centres' offset along i.
+        M = [
+            [sum(ob[..., a, i] * lk[..., a, j] for a in range(3)) for j in range(3)]
+            for i in range(3)
+        ]
+        off = [sum(ob[..., a, i] * rel[..., a] for a in range(3)) for i in range(3)]
+        hl = self.link_half[None, :, None]  # (1, L, 1, 3)
+        hb = self.box_half[None, None]  # (1, 1, B, 3)
+        gap = np.full(rel.shape[:-1], -np.inf)
+        for i in range(3):  # along obstacle axis i: the link's half-width is sum_j |M_ij| h_j
+            width = sum(np.abs(M[i][j]) * hl[..., j] for j in range(3))
+            gap = np.maximum(gap, np.abs(off[i]) - hb[..., i] - width)
+        for j in range(3):  # along link axis j
+            width = sum(np.abs(M[i][j]) * hb[..., i] for i in range(3))
+            along = np.abs(sum(M[i][j] * off[i] for i in range(3)))
+            gap = np.maximum(gap, along - hl[..., j] - width)
+        return np.where(gap > 0.0, gap, -np.inf)
 
     def _link_signed(
         self, rot: np.ndarray, centre: np.ndarray, i: int, points: np.ndarray

@@ -4,12 +4,13 @@ Paper section 4.1 takes the minimum GJK distance over link-obstacle pairs and ov
 (eq. 14). "Over time" means the continuous motion, not only samples. A revolute joint ``j``
 turning by ``dq_j`` moves a point at most ``|dq_j|`` times its distance from the joint's axis.
 On a stretch of a knot span, in its local coordinate ``u``, no point of link box ``l``
-therefore moves farther than ``sum_j max|dq_j/du| A_lj``, the derivative bounded by the
-Bernstein hull of its restriction to the stretch and ``A_lj`` a bound on the box's distance from
-the axis over the stretch (:func:`link_motion`): a property of the geometric path, unchanged by
-time scaling. Distance is 1-Lipschitz in the points' positions, so between two samples the
-clearance of box ``l`` is at least ``(d_0 + d_1 - motion_l) / 2``. That bound, minimised over
-the boxes and intervals, is the *certified* clearance. Intervals whose bound is inconclusive
+therefore travels farther than ``sum_j V_j A_lj``, with ``V_j`` a bound on ``int |dq_j/du| du``
+from the Bernstein coefficients of the derivative's restriction to the stretch and ``A_lj`` a
+bound on the box's distance from the axis over the stretch (:func:`link_motion`): a property
+of the geometric path, unchanged by time scaling. Distance is 1-Lipschitz in the points'
+positions, so between two samples the clearance of box ``l`` is at least
+``(d_0 + d_1 - motion_l) / 2``. That bound, minimised over the boxes and intervals, is the
+*certified* clearance. Intervals whose bound is inconclusive
 are bisected, down to a motion of ``resolution`` metres, so far from the obstacles a few samples
 suffice.
 
@@ -306,7 +307,12 @@ def pair_profiles(
 
 def travel_bound(coeffs: np.ndarray, lever_arms: np.ndarray) -> np.ndarray:
     """``(m, S)`` bound on how far any point of the arm moves within each span (m):
-    ``sum_j max |dq_j/dx| R_j`` with the derivative bounded by its Bernstein hull."""
+    ``sum_j max |dq_j/dx| R_j`` with the derivative bounded by its Bernstein hull.
+
+    It sets the density of the certificate's first grid only. The tighter travel bound of
+    :func:`_rate_integral` made that grid about half as dense, and bisection then spent more
+    samples than it saved (scene (a) of the paper benchmark: 14-27 % more), so the grid keeps
+    the hull's density."""
     local = np.ascontiguousarray(np.moveaxis(coeffs, 2, -1))  # (m, S, dof, 6)
     rate = derivative_coeffs(local, 1) @ _BERNSTEIN_4  # (m, S, dof, 5)
     return np.abs(rate).max(axis=-1) @ lever_arms
@@ -322,28 +328,34 @@ def link_motion(
     axis0: np.ndarray,
     axis1: np.ndarray,
 ) -> np.ndarray:
-    """Bound ``(p, L)`` on how far any point of each link box moves between ``x0`` and ``x1``
-    of a span.
+    """Bound ``(p, L)`` on the path length of any point of each link box between ``x0`` and
+    ``x1`` of a span (so on how far it moves, and on the sum of its moves to and from any point
+    between).
 
-    With ``h_j`` a bound on ``|dq_j/du|`` over the sub-interval (``u`` in ``[0, 1]``; the
-    Bernstein hull of the derivative's restriction to it, which tightens as intervals shrink),
-    box ``l`` moves at most ``sum_j h_j A_lj``, where ``A_lj`` bounds the distance of the box
-    from joint ``j``'s axis on the whole interval: its value at either end (``axis0``,
-    ``axis1`` ``(p, L, dof)``, :func:`.kinematics.axis_distances`) grows by at most the box's
-    motion relative to joint ``j``'s frame, ``sum_{k>j} h_k R_lk``, and never exceeds the
-    configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
-    hull = _rate_hull(coeffs, cand, span, x0, x1)  # (p, dof)
-    own = hull[:, None, :] * arms[None]  # (p, L, dof): h_k R_lk
+    With ``V_j`` a bound on ``int |dq_j/du| du`` over the sub-interval (``u`` in ``[0, 1]``,
+    :func:`_rate_integral`), box ``l`` travels at most ``sum_j V_j A_lj``, where ``A_lj`` bounds
+    the distance of the box from joint ``j``'s axis on the whole interval: its value at either
+    end (``axis0``, ``axis1`` ``(p, L, dof)``, :func:`.kinematics.axis_distances`) grows by at
+    most the box's travel relative to joint ``j``'s frame, ``sum_{k>j} V_k R_lk``, and never
+    exceeds the configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
+    travel = _rate_integral(coeffs, cand, span, x0, x1)  # (p, dof)
+    own = travel[:, None, :] * arms[None]  # (p, L, dof): V_k R_lk
     later = np.cumsum(own[..., ::-1], axis=-1)[..., ::-1] - own  # sum over k > j
     lever = np.minimum(np.minimum(axis0, axis1) + later, arms[None])
-    return np.einsum("pj,plj->pl", hull, lever)
+    return np.einsum("pj,plj->pl", travel, lever)
 
 
-def _rate_hull(
+def _rate_integral(
     coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x0: np.ndarray, x1: np.ndarray
 ) -> np.ndarray:
-    """``(p, dof)`` bound on ``|dq_j/du|`` between ``x0`` and ``x1`` of a span, ``u`` in
-    ``[0, 1]`` on that sub-interval: the Bernstein hull of the derivative's restriction."""
+    """``(p, dof)`` bound on ``int_0^1 |dq_j/du| du`` (how far joint ``j`` travels, back and
+    forth) between ``x0`` and ``x1`` of a span, ``u`` in ``[0, 1]`` on that sub-interval.
+
+    With ``b_i`` the Bernstein coefficients of the derivative's restriction (a quartic),
+    ``|sum_i b_i B_i(u)| <= sum_i |b_i| B_i(u)`` and every ``B_i`` integrates to 1/5, so the
+    mean of ``|b_i|`` bounds the integral. It never exceeds the hull ``max |b_i|`` (a bound on
+    the rate), and equals the exact travel ``|q_j(x1) - q_j(x0)|`` wherever the ``b_i`` share a
+    sign: on coarse intervals, where the rate varies most, it is the much tighter of the two."""
     c = np.moveaxis(coeffs[cand, span], 1, 0)  # (6, p, dof): the power of x first
     # dq/dx, then a Taylor shift to x0 (repeated synthetic division) and a scaling to the
     # sub-interval, each on contiguous (p, dof) rows (three times faster than along a last axis
@@ -359,7 +371,7 @@ def _rate_hull(
         a[r] *= power
         power = power * width
     hull = _BERNSTEIN_4.T @ a.reshape(5, -1)  # (5, p * dof) Bernstein coefficients
-    return np.abs(hull).max(axis=0).reshape(a.shape[1:])
+    return np.abs(hull).mean(axis=0).reshape(a.shape[1:])
 
 
 def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from hybridplan import collision as col
 from hybridplan import paper
 from hybridplan.collision import certificate, kinematics
 from hybridplan.collision import shapes as g
+from hybridplan.collision.broadphase import PairBounds
 from hybridplan.collision.gradients import pair_distance_gradients
 from hybridplan.errors import InvalidInput
 from hybridplan.robot import LinkBox, puma560_link_boxes
@@ -411,6 +412,39 @@ def test_axis_distances_bound_each_box_corner_speed(which):
             ratios.append(bound / (np.abs(qdot) @ arms[i]))
     # Not vacuous: the configuration's arms are tighter than the fixed ones somewhere.
     assert min(ratios) < 0.8
+
+
+def test_joint_travel_bound_against_quadrature_of_the_rate():
+    # Independent check: int |dq_j/du| du by dense quadrature of the span polynomials, on
+    # random sub-intervals of every span of the benchmark's trajectories.
+    built = build_batch(H_BENCH, VIA, ZERO_BOUNDARY, "free")
+    m, n_spans = built.coeffs.shape[:2]
+    rng = np.random.default_rng(5)
+    k = 400
+    cand, span = rng.integers(0, m, k), rng.integers(0, n_spans, k)
+    x0 = rng.random(k)
+    x1 = x0 + (1.0 - x0) * rng.choice([1.0, 0.5, 0.1, 1e-3], k)
+    bound = certificate._rate_integral(built.coeffs, cand, span, x0, x1)  # (k, dof)
+    u = np.linspace(0.0, 1.0, 20001)
+    monotone, tighter = 0, 0
+    for i in range(k):
+        poly = built.coeffs[cand[i], span[i]]  # (6, dof): q(x) = sum_r poly[r] x^r
+        xs = x0[i] + u * (x1[i] - x0[i])
+        rate = sum(r * poly[r] * xs[:, None] ** (r - 1) for r in range(1, 6)) * (x1[i] - x0[i])
+        speed = np.abs(rate)
+        travel = (0.5 * (speed[1:] + speed[:-1])).sum(axis=0) * (u[1] - u[0])
+        assert np.all(travel <= bound[i] * (1 + 1e-6) + 1e-12)
+        one_signed = np.all(rate >= 0, axis=0) | np.all(rate <= 0, axis=0)
+        # The Bernstein coefficients of a one-signed short stretch share its sign: the bound is
+        # then the exact travel |q(x1) - q(x0)| (up to the quadrature's error).
+        exact = one_signed & (x1[i] - x0[i] <= 1e-3)
+        monotone += int(exact.sum())
+        assert np.allclose(bound[i][exact], travel[exact], rtol=1e-6, atol=1e-12)
+        tighter += int(np.sum(bound[i] < 0.9 * speed.max(axis=0)))
+    assert monotone > 100  # the exact case was exercised
+    # Below the true maximum rate on many (interval, joint) pairs, which no bound on the rate
+    # (such as the hull max |b_i|) can be: where the rate varies, the mean is much tighter.
+    assert tighter > k
 
 
 def test_link_motion_bounds_every_corner_path_between_two_samples():
@@ -881,6 +915,48 @@ def test_box_obstacles_bracket_from_their_own_side():
     width = (upper - lower).reshape(len(Q), len(LINKS), 2)[..., 0]
     outer = np.linalg.norm([0.8, 0.8, 0.02])
     assert np.median(width) < 0.3 * outer
+
+
+def test_box_obstacles_separating_gap_bounds_coal_from_below_and_is_exact_face_to_face():
+    # Random link boxes near a tilted box obstacle, against coal's box-box distance; then a
+    # hand-worked case: two axis-aligned boxes side by side, 3 cm apart along x.
+    rng = np.random.default_rng(8)
+    obstacle = g.Box([0.1, 0.06, 0.12], [0.3, -0.2, 0.4], rot(rng))
+    bounds = PairBounds(LINKS, [obstacle], [])
+    k = 300
+    rotations = Rotation.random(k * len(LINKS), random_state=11).as_matrix()
+    rotations = rotations.reshape(k, len(LINKS), 3, 3)
+    centres = obstacle.center + rng.uniform(-0.4, 0.4, (k, len(LINKS), 3))
+    gap = bounds._separating_gap(rotations, centres)[..., 0]  # (k, L)
+    apart = np.isfinite(gap)
+    assert apart.mean() > 0.5
+    exact = np.empty((k, len(LINKS)))
+    shape = coal.Box(*obstacle.size)
+    place = coal.Transform3s(obstacle.rotation, obstacle.center)
+    for i in range(k):
+        for b, box in enumerate(LINKS):
+            result = coal.DistanceResult()
+            exact[i, b] = coal.distance(
+                coal.Box(*(2 * box.half_extents)),
+                coal.Transform3s(rotations[i, b], centres[i, b]),
+                shape,
+                place,
+                coal.DistanceRequest(),
+                result,
+            )
+    assert np.all(gap[apart] <= exact[apart] + 1e-9)
+    # Much tighter than the bounding sphere's bound for the pairs within 10 cm.
+    near = apart & (exact < 0.1)
+    lower = bounds((rotations, centres))[0]  # the bracket takes the larger of its bounds
+    assert np.all(lower[near] >= gap[near])
+    assert np.median(exact[near] - gap[near]) < 0.01
+    # Face to face: the gap is the distance.
+    side = g.Box([0.1, 0.1, 0.1], [0.0, 0.0, 0.0])
+    link = LinkBox("l", 0, [0.02, 0.03, 0.04])
+    pair = PairBounds([link], [side], [])
+    at = np.array([[[0.05 + 0.03 + 0.02, 0.01, -0.02]]])
+    got = pair._separating_gap(np.eye(3)[None, None], at)
+    np.testing.assert_allclose(got[0, 0, 0], 0.03, rtol=0, atol=1e-15)
 
 
 # --- many obstacles: the k-d tree broad phase -------------------------------------------------

@@ -522,7 +522,9 @@ def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iter
     central = (exact(h + eps * direction) - exact(h - eps * direction)) / (2 * eps)
     np.testing.assert_allclose(slope, central, rtol=1e-4, atol=1e-5)
     # Away from the iterate the error is of second order: halving a step of 1 % of the
-    # intervals quarters it (where it is above GJK's noise).
+    # intervals quarters it (where it is above GJK's noise). Where the closest features of a
+    # pair change within the longer step, the distance is not smooth there and the error falls
+    # faster still; at least a quarter on every row, and about a quarter on most.
     errors = [
         np.abs(np.asarray(g(h + step)).ravel() - exact(h + step))
         for step in (0.01 * direction, 0.005 * direction)
@@ -530,7 +532,8 @@ def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iter
     clear = errors[0] > 1e-6
     assert clear.any()
     ratio = errors[0][clear] / errors[1][clear]
-    assert np.all((ratio > 3.0) & (ratio < 5.0)), ratio
+    assert np.all(ratio > 3.0), ratio
+    assert 3.5 < np.median(ratio) < 4.5, ratio
 
 
 @pytest.mark.parametrize("minimise", ["jerk", "time"])
