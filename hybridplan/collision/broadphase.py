@@ -43,6 +43,9 @@ def _inner_radius(part: object) -> float:
 TREE_FROM = 32
 NEAREST = 8
 PIECE = 0.2
+# Box obstacles are also bracketed by their separating gap with a link box where the other
+# bounds put the pair within this many metres (PairBounds._separating_gap).
+SEPARATING_BELOW = 0.1
 
 
 def _signed(
@@ -126,7 +129,13 @@ class PairBounds:
                 own = np.swapaxes(own, 1, 2)  # (k, L, B)
                 box = self.boxes
                 low[..., box] = np.maximum(low[..., box], own - self.link_outer[:, None])
-                low[..., box] = np.maximum(low[..., box], self._separating_gap(rot, centre))
+                # The separating gap only where the pair may be near: farther pairs seldom decide
+                # anything, and its 3 x 3 products cost about what the GJK calls it saves.
+                near = np.nonzero(low[..., box] < SEPARATING_BELOW)
+                if near[0].size:
+                    k_, l_, b_ = near
+                    gap = self._separating_gap(rot[k_, l_], centre[k_, l_], l_, b_)
+                    low[k_, l_, box[b_]] = np.maximum(low[k_, l_, box[b_]], gap)
                 high[..., box] = np.minimum(high[..., box], own)
             lower = low.reshape(rot.shape[0], -1)
             upper = high.reshape(rot.shape[0], -1)
@@ -143,35 +152,35 @@ class PairBounds:
             )
         return lower, upper
 
-    def _separating_gap(self, rot: np.ndarray, centre: np.ndarray) -> np.ndarray:
-        """``(k, L, B)``: the widest gap between each link box and each box obstacle along the
-        six face normals of the two boxes; where positive, a lower bound on their distance (the
-        two shapes lie on either side of a slab that wide), elsewhere ``-inf``.
+    def _separating_gap(
+        self, rot: np.ndarray, centre: np.ndarray, link: np.ndarray, box: np.ndarray
+    ) -> np.ndarray:
+        """``(n,)``: the widest gap between link boxes ``link (n,)`` with rotations ``rot (n, 3,
+        3)`` and centres ``centre (n, 3)`` and the box obstacles ``box (n,)`` (indices into the
+        box obstacles) along the six face normals of the two boxes; where positive, a lower
+        bound on their distance (the two shapes lie on either side of a slab that wide),
+        elsewhere ``-inf``.
 
         The bound from the obstacle's bounding sphere ignores the box's shape (1.6 cm short of
         GJK's distance in the median for the pairs within 10 cm on scene (c)); along a face
         normal the gap is exact wherever the closest points lie on that face."""
-        # Written out per axis pair over whole (k, L, B) arrays: einsum over the 3 x 3 axes
-        # cost more than the GJK calls the bound saves (1.1 s of a 6 s run on scene (c)).
-        ob = self.box_rot[None, None]  # (1, 1, B, 3, 3)
-        lk = rot[:, :, None]  # (k, L, 1, 3, 3)
-        rel = centre[:, :, None, :] - self.box_centre  # (k, L, B, 3)
+        # Written out per axis pair over (n,) arrays: einsum over the 3 x 3 axes was slower.
+        ob = self.box_rot[box]  # (n, 3, 3)
+        rel = centre - self.box_centre[box]  # (n, 3), world
+        hl, hb = self.link_half[link], self.box_half[box]  # (n, 3) each
         # M[i][j]: obstacle axis i against link axis j; off[i]: the centres' offset along i.
         M = [
-            [sum(ob[..., a, i] * lk[..., a, j] for a in range(3)) for j in range(3)]
-            for i in range(3)
+            [sum(ob[:, a, i] * rot[:, a, j] for a in range(3)) for j in range(3)] for i in range(3)
         ]
-        off = [sum(ob[..., a, i] * rel[..., a] for a in range(3)) for i in range(3)]
-        hl = self.link_half[None, :, None]  # (1, L, 1, 3)
-        hb = self.box_half[None, None]  # (1, 1, B, 3)
-        gap = np.full(rel.shape[:-1], -np.inf)
+        off = [sum(ob[:, a, i] * rel[:, a] for a in range(3)) for i in range(3)]
+        gap = np.full(rel.shape[0], -np.inf)
         for i in range(3):  # along obstacle axis i: the link's half-width is sum_j |M_ij| h_j
-            width = sum(np.abs(M[i][j]) * hl[..., j] for j in range(3))
-            gap = np.maximum(gap, np.abs(off[i]) - hb[..., i] - width)
+            width = sum(np.abs(M[i][j]) * hl[:, j] for j in range(3))
+            gap = np.maximum(gap, np.abs(off[i]) - hb[:, i] - width)
         for j in range(3):  # along link axis j
-            width = sum(np.abs(M[i][j]) * hb[..., i] for i in range(3))
+            width = sum(np.abs(M[i][j]) * hb[:, i] for i in range(3))
             along = np.abs(sum(M[i][j] * off[i] for i in range(3)))
-            gap = np.maximum(gap, along - hl[..., j] - width)
+            gap = np.maximum(gap, along - hl[:, j] - width)
         return np.where(gap > 0.0, gap, -np.inf)
 
     def _link_signed(

@@ -927,7 +927,11 @@ def test_box_obstacles_separating_gap_bounds_coal_from_below_and_is_exact_face_t
     rotations = Rotation.random(k * len(LINKS), random_state=11).as_matrix()
     rotations = rotations.reshape(k, len(LINKS), 3, 3)
     centres = obstacle.center + rng.uniform(-0.4, 0.4, (k, len(LINKS), 3))
-    gap = bounds._separating_gap(rotations, centres)[..., 0]  # (k, L)
+    link = np.tile(np.arange(len(LINKS)), k)
+    flat = bounds._separating_gap(
+        rotations.reshape(-1, 3, 3), centres.reshape(-1, 3), link, np.zeros(link.size, int)
+    )
+    gap = flat.reshape(k, len(LINKS))
     apart = np.isfinite(gap)
     assert apart.mean() > 0.5
     exact = np.empty((k, len(LINKS)))
@@ -955,8 +959,8 @@ def test_box_obstacles_separating_gap_bounds_coal_from_below_and_is_exact_face_t
     link = LinkBox("l", 0, [0.02, 0.03, 0.04])
     pair = PairBounds([link], [side], [])
     at = np.array([[[0.05 + 0.03 + 0.02, 0.01, -0.02]]])
-    got = pair._separating_gap(np.eye(3)[None, None], at)
-    np.testing.assert_allclose(got[0, 0, 0], 0.03, rtol=0, atol=1e-15)
+    got = pair._separating_gap(np.eye(3)[None], at[0], np.array([0]), np.array([0]))
+    np.testing.assert_allclose(got[0], 0.03, rtol=0, atol=1e-15)
 
 
 # --- many obstacles: the k-d tree broad phase -------------------------------------------------
