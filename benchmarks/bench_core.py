@@ -110,7 +110,7 @@ def full_runs(problem: hp.TrajectoryProblem, seeds: list[int], swarm: hp.SwarmCo
     print(
         f"\nFull CMOPSO run on the paper benchmark (swarm {swarm.size}, repository "
         f"{swarm.repository}, {swarm.iterations} iterations, time_scaling={swarm.time_scaling}, "
-        f"fast_leaders={swarm.fast_leaders}, "
+        f"fast_leaders={swarm.fast_leaders}, trim={swarm.trim}, "
         f"no refinement), seeds {seeds}"
     )
     header = f"{'seed':>4} {'wall s':>7} {'members':>7} {'min T s':>8} {'max T s':>8} "
@@ -192,10 +192,13 @@ def main(argv: list[str] | None = None) -> int:
         hp.plan(VIA, limits=LIMITS, config=hp.PlannerConfig(swarm=hp.SwarmConfig(iterations=2)))
         throughput(problem, repeats=21)
         seeds = [0, 1, 2, 3, 4]
-        plain = full_runs(problem, seeds, hp.SwarmConfig(time_scaling=False, fast_leaders=0.0))
-        print("  ^ the paper's plain CMOPSO (time_scaling=False, fast_leaders=0)")
+        plain = full_runs(problem, seeds, hp.SwarmConfig.plain())
+        print("  ^ the paper's plain CMOPSO (time_scaling=False, fast_leaders=0, trim='grid')")
         rows = full_runs(problem, seeds, hp.SwarmConfig())
-        print("  ^ default: CMOPSO with time-scaled copies offered to the repository, fast leaders")
+        print(
+            "  ^ default: CMOPSO with time-scaled copies offered to the repository, fast "
+            "leaders, trimmed by hypervolume contribution"
+        )
         best = hp.plan(VIA, limits=LIMITS, config=hp.PlannerConfig(seed=0))
         min_time_reference(problem, statistics.median(r[2] for r in rows), best.front.intervals[0])
         print(

@@ -235,13 +235,7 @@ def variants(
 ) -> dict[str, Callable[[str, int], Run]]:
     budget = size * (iterations + 1)
     default = hp.SwarmConfig(size=size, iterations=iterations, repository=repository)
-    plain = hp.SwarmConfig(
-        size=size,
-        iterations=iterations,
-        repository=repository,
-        time_scaling=False,
-        fast_leaders=0.0,
-    )
+    plain = hp.SwarmConfig.plain(size=size, iterations=iterations, repository=repository)
     out = {
         "ours CMOPSO (default)": lambda sc, s: run_ours(sc, s, default, "none"),
         "ours plain (no t-scal)": lambda sc, s: run_ours(sc, s, plain, "none"),

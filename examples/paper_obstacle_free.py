@@ -69,8 +69,8 @@ def _parser() -> argparse.ArgumentParser:
         dest="time_scaling",
         action="store_false",
         help="the paper's plain CMOPSO: do not offer the repository time-scaled copies "
-        "of the particles, and no particles led by the fastest member (hybridplan additions, "
-        "on by default)",
+        "of the particles, no particles led by the fastest member, and the grid's trimming "
+        "of the repository instead of the hypervolume's (hybridplan additions, on by default)",
     )
     p.add_argument(
         "--shape",
@@ -140,8 +140,9 @@ def _report(
     say(
         "time-scaled copies offered to the repository: "
         + (
-            f"yes, and {hp.SwarmConfig.fast_leaders:.0%} of the particles led by the fastest "
-            "member (not in the paper; --no-time-scaling turns both off)"
+            f"yes, {hp.SwarmConfig.fast_leaders:.0%} of the particles led by the fastest "
+            "member and the repository trimmed by hypervolume contribution (not in the paper; "
+            "--no-time-scaling turns all three off)"
             if args.time_scaling
             else "no (the paper's plain CMOPSO)"
         )

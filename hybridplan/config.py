@@ -185,6 +185,10 @@ _SIGMOID_C2 = -math.log(2.0 / 3.0)
 MIN_GIVE_UP = 5
 
 
+# How a full repository sheds members (:attr:`SwarmConfig.trim`).
+TRIMS = ("hypervolume", "grid")
+
+
 @dataclass(frozen=True)
 class SwarmConfig:
     """CMOPSO settings; the defaults are the paper's (section 5.1).
@@ -199,7 +203,13 @@ class SwarmConfig:
     instead of a leader drawn from the grid, which the grid's crowding pressure would seldom
     pick; on the paper benchmark (5 seeds) the swarm's minimum time came from 1.10 % to 0.11 %
     above the family's exact minimum and its hypervolume from 0.9937 to 0.9962 of the exact
-    front's. ``time_scaling=False, fast_leaders=0.0`` gives the paper's plain CMOPSO.
+    front's. ``trim`` (how a full repository sheds members): ``"hypervolume"`` (not in the
+    paper) drops, one at a time, the feasible member whose exclusive hypervolume is least
+    (:func:`hybridplan.optimize.pareto.hypervolume_trim`); ``"grid"`` is the paper's roulette
+    over crowded grid cells, which is also used while no member is feasible. On the paper
+    benchmark (5 seeds) the hypervolume went from 0.9962 to 0.9998 of the exact front's, the
+    minimum time from 0.11 % to 0.04 % above the exact minimum. :meth:`plain`
+    (``time_scaling=False, fast_leaders=0.0, trim="grid"``) is the paper's plain CMOPSO.
 
     ``give_up`` (not in the paper): once this share of the iterations, and at least
     :data:`MIN_GIVE_UP` of them, has run with no feasible member in the repository, the swarm
@@ -228,9 +238,11 @@ class SwarmConfig:
     time_scaling: bool = True
     give_up: float = 0.2
     fast_leaders: float = 0.2
+    trim: str = "hypervolume"
 
     def __post_init__(self) -> None:
         check_bool("swarm.time_scaling", self.time_scaling)
+        check_choice("swarm.trim", self.trim, TRIMS)
         check_number("swarm.fast_leaders", self.fast_leaders, 0.0, 1.0)
         check_number("swarm.give_up", self.give_up, 0.0, 1.0, above=True)
         for name, high in (
@@ -251,6 +263,13 @@ class SwarmConfig:
             check_number(f"swarm.{name}", getattr(self, name), 0.0)
         for name in ("inertia_c1", "inertia_c2"):
             check_number(f"swarm.{name}", getattr(self, name))
+
+    @classmethod
+    def plain(cls, **settings: object) -> SwarmConfig:
+        """The paper's plain CMOPSO: no time-scaled copies, no fast leaders, the grid's
+        trimming; ``settings`` set any other field (or override these)."""
+        paper = {"time_scaling": False, "fast_leaders": 0.0, "trim": "grid"}
+        return cls(**{**paper, **settings})  # type: ignore[arg-type]
 
     @property
     def give_up_iteration(self) -> int:

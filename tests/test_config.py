@@ -37,6 +37,7 @@ SETTINGS = [
     (hp.SwarmConfig, "time_scaling", "bool", None, None),
     (hp.SwarmConfig, "give_up", "number", 0.0, 1.0),
     (hp.SwarmConfig, "fast_leaders", "number", 0.0, 1.0),
+    (hp.SwarmConfig, "trim", "choice", cfg.TRIMS, None),
     (hp.RefineConfig, "members", "choice", ("all", "selected"), None),
     (hp.RefineConfig, "budget", "choice", ("time", "jerk"), None),
     (hp.RefineConfig, "anchors", "bool", None, None),

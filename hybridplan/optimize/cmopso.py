@@ -2,8 +2,10 @@
 
 After Coello, Pulido & Lechuga (2004): an external repository of non-dominated members (under the
 constrained dominance of Definition 2), an adaptive hypercube grid over the repository's
-objectives that picks leaders from sparse cells and trims the repository from crowded ones, the
-sigmoid inertia of eq. (15) and a mutation whose probability and reach decay with the iteration.
+objectives that picks leaders from sparse cells and trims the repository from crowded ones (by
+default, not in the paper, a feasible repository sheds its least hypervolume contributions
+instead: :attr:`SwarmConfig.trim`), the sigmoid inertia of eq. (15) and a mutation whose
+probability and reach decay with the iteration.
 
 The update maths are pure functions over arrays (shapes in the docstrings, the random generator
 injected); :func:`run` is the loop around them. One evaluation per particle per iteration: the
@@ -18,7 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import SwarmConfig
-from .pareto import dominance_matrix, dominates_pairwise, hypervolume_2d, unique_rows_mask
+from .pareto import (
+    dominance_matrix,
+    dominates_pairwise,
+    hypervolume_2d,
+    hypervolume_trim,
+    unique_rows_mask,
+)
 from .problem import Evaluation
 
 EvaluateFn = Callable[[np.ndarray], Evaluation]
@@ -171,16 +179,28 @@ def update_personal_best(
 
 
 def archive_update(
-    X: np.ndarray, F: np.ndarray, CV: np.ndarray, config: SwarmConfig, rng: np.random.Generator
+    X: np.ndarray,
+    F: np.ndarray,
+    CV: np.ndarray,
+    config: SwarmConfig,
+    rng: np.random.Generator,
+    reference_point: np.ndarray,
 ) -> np.ndarray:
     """Indices of the new repository among candidates ``(X, F, CV)`` (old repository + swarm):
-    non-dominated under Definition 2, duplicates dropped, trimmed on the grid to capacity."""
+    non-dominated under Definition 2, duplicates dropped, trimmed to capacity
+    (:attr:`SwarmConfig.trim`: by least hypervolume contribution about ``reference_point``
+    ``(2,)`` when the members are feasible, else on the grid)."""
     D = dominance_matrix(F, CV)
     idx = np.flatnonzero(~D.any(axis=0))
     idx = idx[unique_rows_mask(X[idx])]
     if idx.size > config.repository:
-        cells = grid_cells(F[idx], config.grid_divisions, config.grid_inflation)
-        idx = idx[trim(cells, config.repository, config.deletion_pressure, rng)]
+        # Non-dominated members are all feasible as soon as one is (a feasible member
+        # dominates every infeasible one).
+        if config.trim == "hypervolume" and CV[idx[0]] == 0:
+            idx = idx[hypervolume_trim(F[idx], config.repository, reference_point)]
+        else:
+            cells = grid_cells(F[idx], config.grid_divisions, config.grid_inflation)
+            idx = idx[trim(cells, config.repository, config.deletion_pressure, rng)]
     return idx
 
 
@@ -238,7 +258,8 @@ def run(
 ) -> Archive:
     """Run CMOPSO on ``evaluate`` over the box ``[lower, upper]`` ``(n,)``.
 
-    ``reference_point`` ``(2,)`` is used for the hypervolume history only. ``offer``, when given,
+    ``reference_point`` ``(2,)`` is that of the hypervolume history and of the repository's
+    trimming (:attr:`SwarmConfig.trim`). ``offer``, when given,
     derives extra candidates from each evaluated swarm (for the trajectory problem: the
     time-scaled copies of :meth:`hybridplan.optimize.problem.TrajectoryProblem.time_scaled_copies`);
     they compete for the repository but do not fly and do not count as evaluations. After
@@ -258,7 +279,7 @@ def run(
     ev = evaluate(pos)
     pbest, pbest_f, pbest_cv = pos.copy(), ev.objectives.copy(), ev.violation.copy()
     all_x, all_f, all_cv = candidates(pos, ev)
-    keep = archive_update(all_x, all_f, all_cv, config, rng)
+    keep = archive_update(all_x, all_f, all_cv, config, rng, reference_point)
     rep_x, rep_f, rep_cv = all_x[keep], all_f[keep], all_cv[keep]
     sizes, feasible, volumes, evals = [], [], [], []
     count = config.size
@@ -294,7 +315,7 @@ def run(
             ev.violation[moved],
         )
         all_x, all_f, all_cv = candidates(pos, ev, (rep_x, rep_f, rep_cv))
-        keep = archive_update(all_x, all_f, all_cv, config, rng)
+        keep = archive_update(all_x, all_f, all_cv, config, rng, reference_point)
         rep_x, rep_f, rep_cv = all_x[keep], all_f[keep], all_cv[keep]
         record(it + 1, ev.violation)
         done = it + 1

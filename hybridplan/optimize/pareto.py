@@ -11,6 +11,7 @@ normalised total membership used to pick the compromise solution eq. (19).
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -28,6 +29,7 @@ __all__ = [
     "front_mask",
     "fuzzy_select",
     "hypervolume_2d",
+    "hypervolume_trim",
     "nondominated_mask",
     "relative_gaps",
     "spacing",
@@ -482,6 +484,65 @@ def hypervolume_2d(F: object, reference: object) -> float:
             area += (r[0] - f1) * (best_f2 - f2)
             best_f2 = f2
     return float(area)
+
+
+def hypervolume_trim(F: object, keep: int, reference: object) -> np.ndarray:
+    """Indices (sorted) of ``keep`` rows of a 2-objective front ``F`` chosen to keep its
+    hypervolume large: the row whose exclusive contribution is least is dropped, one at a time.
+
+    In two objectives a member's exclusive contribution is the box between it and its two
+    neighbours along the front (the reference point closes the ends), so each drop changes two
+    contributions only. Greedy, so not always the best subset of ``keep`` rows, but each drop
+    loses the least area it can. Rows that tie in contribution go in order of ``f1``;
+    a row beyond the reference point in an objective contributes nothing and goes first.
+    Written here because no dependency of the package provides it (pymoo, a benchmark-only
+    dependency, has it for n objectives, approximately).
+
+    Parameters
+    ----------
+    F : (m, 2) array_like
+        Mutually non-dominated points (a repository), both objectives minimised.
+    keep : int
+        How many to keep, ``1 <= keep``; all of them when ``keep >= m``.
+    reference : (2,) array_like
+        Reference (anti-ideal) point, as for :func:`hypervolume_2d`.
+    """
+    f = _objectives(F, k=2)
+    r = as_float_array("reference", reference, (2,))
+    if isinstance(keep, bool) or not isinstance(keep, (int, np.integer)) or keep < 1:
+        raise InvalidInput(f"keep must be an integer >= 1, got {keep!r}")
+    m = f.shape[0]
+    if keep >= m:
+        return np.arange(m)
+    order = _sort_front_2d(f)
+    f1, f2 = f[order, 0].tolist(), f[order, 1].tolist()
+    left, right = list(range(-1, m - 1)), list(range(1, m + 1))
+
+    def contribution(i: int) -> float:
+        width = (f1[right[i]] if right[i] < m else r[0]) - f1[i]
+        height = (f2[left[i]] if left[i] >= 0 else r[1]) - f2[i]
+        return max(width, 0.0) * max(height, 0.0)
+
+    current = [contribution(i) for i in range(m)]
+    heap = [(c, i) for i, c in enumerate(current)]
+    heapq.heapify(heap)
+    alive = np.ones(m, bool)
+    for _ in range(m - keep):
+        while True:  # entries of rows dropped or re-scored since they were pushed are stale
+            c, i = heapq.heappop(heap)
+            if alive[i] and c == current[i]:
+                break
+        alive[i] = False
+        a, b = left[i], right[i]
+        if a >= 0:
+            right[a] = b
+        if b < m:
+            left[b] = a
+        for j in (a, b):
+            if 0 <= j < m:
+                current[j] = contribution(j)
+                heapq.heappush(heap, (current[j], j))
+    return np.sort(order[alive])
 
 
 # ----------------------------------------------------------------------------------------------

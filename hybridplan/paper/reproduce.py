@@ -70,15 +70,10 @@ def add_run_options(
 
 def run_config(args: argparse.Namespace, time_scaling: bool = True) -> PlannerConfig:
     """The planner configuration of parsed :func:`add_run_options` options;
-    ``time_scaling=False`` is the paper's plain CMOPSO (no time-scaled copies, no fast
-    leaders)."""
-    swarm = SwarmConfig(
-        size=args.swarm,
-        iterations=args.iterations,
-        repository=args.repository,
-        time_scaling=time_scaling,
-        fast_leaders=SwarmConfig.fast_leaders if time_scaling else 0.0,
-    )
+    ``time_scaling=False`` is the paper's plain CMOPSO (:meth:`SwarmConfig.plain`: no
+    time-scaled copies, no fast leaders, the grid's trimming)."""
+    sizes = dict(size=args.swarm, iterations=args.iterations, repository=args.repository)
+    swarm = SwarmConfig(**sizes) if time_scaling else SwarmConfig.plain(**sizes)
     return PlannerConfig(
         swarm=swarm, seed=args.seed, interval_bounds=INTERVAL_BOUNDS, refine=args.refine
     )

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from hybridplan.config import SwarmConfig
+from hybridplan.errors import InvalidInput
 from hybridplan.optimize import cmopso
-from hybridplan.optimize.pareto import dominance_matrix, hypervolume_2d
+from hybridplan.optimize.pareto import dominance_matrix, hypervolume_2d, hypervolume_trim
 from hybridplan.optimize.problem import Evaluation
 
 
@@ -91,11 +92,58 @@ def test_infeasible_never_wins_and_least_violating_kept_when_nothing_is_feasible
     X = rng.random((8, 2))
     F = rng.random((8, 2))
     CV = np.array([0.0, 0.0, 0.3, 0.1, 0.0, 2.0, 0.1, 0.0])
-    kept = cmopso.archive_update(X, F, CV, config, rng)
+    ref = np.array([2.0, 2.0])
+    kept = cmopso.archive_update(X, F, CV, config, rng, ref)
     assert np.all(CV[kept] == 0)
     CV2 = np.array([0.5, 0.2, 0.3, 0.2, 0.9, 2.0, 0.7, 0.4])
-    kept2 = cmopso.archive_update(X, F, CV2, config, rng)
+    kept2 = cmopso.archive_update(X, F, CV2, config, rng, ref)
     assert set(kept2.tolist()) == {1, 3}
+
+
+def random_front(rng: np.random.Generator, m: int) -> np.ndarray:
+    """``m`` mutually non-dominated points on a noisy convex curve."""
+    f1 = np.sort(rng.uniform(1.0, 10.0, m))
+    f2 = np.sort(10.0 / f1 * rng.uniform(0.9, 1.1, m))[::-1]
+    return np.stack([f1, f2], axis=1)
+
+
+def test_full_feasible_repository_sheds_its_least_hypervolume_contributions():
+    # The greedy drop, one member at a time, rebuilt with hypervolume_2d's areas (independent
+    # of the neighbour boxes the trimming uses): the same members survive.
+    rng = np.random.default_rng(4)
+    F = random_front(rng, 40)
+    X = rng.random((40, 3))
+    ref = np.array([12.0, 12.0])
+    config = SwarmConfig(repository=15)
+    kept = cmopso.archive_update(X, F, np.zeros(40), config, rng, ref)
+    alive = list(range(40))
+    while len(alive) > 15:
+        total = hypervolume_2d(F[alive], ref)
+        loss = [total - hypervolume_2d(F[[j for j in alive if j != i]], ref) for i in alive]
+        alive.remove(alive[int(np.argmin(loss))])
+    assert kept.tolist() == alive
+    # It keeps more of the front's hypervolume than the paper's grid trimming does.
+    grid = cmopso.archive_update(
+        X, F, np.zeros(40), SwarmConfig(repository=15, trim="grid"), rng, ref
+    )
+    assert hypervolume_2d(F[kept], ref) > hypervolume_2d(F[grid], ref)
+
+
+def test_hypervolume_trim_hand_worked_and_beyond_the_reference():
+    # Reference (5, 5): exclusive boxes 1 x 1, 1 x 0.5 and 2 x 2.5; the 0.5 goes first, then
+    # (1, 4) with 2 x 1 against (3, 1) with 2 x 3.
+    F = np.array([[3.0, 1.0], [1.0, 4.0], [2.0, 3.5]])
+    ref = [5.0, 5.0]
+    assert hypervolume_trim(F, 2, ref).tolist() == [0, 1]
+    assert hypervolume_trim(F, 1, ref).tolist() == [0]
+    assert hypervolume_trim(F, 3, ref).tolist() == [0, 1, 2]
+    # A member beyond the reference point adds no area and is the first to go.
+    G = np.array([[1.0, 4.0], [6.0, 0.5], [2.0, 3.5], [3.0, 1.0]])
+    assert hypervolume_trim(G, 3, ref).tolist() == [0, 2, 3]
+    with pytest.raises(InvalidInput, match="keep"):
+        hypervolume_trim(F, 0, ref)
+    with pytest.raises(InvalidInput, match="trim"):
+        SwarmConfig(trim="crowding")
 
 
 def test_swarm_on_an_infeasible_problem_returns_least_violating():
