@@ -205,10 +205,11 @@ class SwarmConfig:
     above the family's exact minimum and its hypervolume from 0.9937 to 0.9962 of the exact
     front's. ``trim`` (how a full repository sheds members): ``"hypervolume"`` (not in the
     paper) drops, one at a time, the feasible member whose exclusive hypervolume is least
-    (:func:`hybridplan.optimize.pareto.hypervolume_trim`); ``"grid"`` is the paper's roulette
-    over crowded grid cells, which is also used while no member is feasible. On the paper
-    benchmark (5 seeds) the hypervolume went from 0.9962 to 0.9998 of the exact front's, the
-    minimum time from 0.11 % to 0.04 % above the exact minimum. :meth:`plain`
+    (:func:`hybridplan.optimize.pareto.hypervolume_trim`; the front's two ends stay);
+    ``"grid"`` is the paper's roulette over crowded grid cells, which is also used while no
+    member is feasible. On the paper benchmark (5 seeds) the hypervolume went from 0.9962 to
+    0.9996 of the exact front's, the minimum time from 0.11 % to 0.04 % above the exact
+    minimum. :meth:`plain`
     (``time_scaling=False, fast_leaders=0.0, trim="grid"``) is the paper's plain CMOPSO.
 
     ``give_up`` (not in the paper): once this share of the iterations, and at least

@@ -493,8 +493,11 @@ def hypervolume_trim(F: object, keep: int, reference: object) -> np.ndarray:
     In two objectives a member's exclusive contribution is the box between it and its two
     neighbours along the front (the reference point closes the ends), so each drop changes two
     contributions only. Greedy, so not always the best subset of ``keep`` rows, but each drop
-    loses the least area it can. Rows that tie in contribution go in order of ``f1``;
-    a row beyond the reference point in an objective contributes nothing and goes first.
+    loses the least area it can. The two ends of the front (least ``f1``, least ``f2``) stay
+    while ``keep >= 2``: the end nearest the reference point adds almost no area (the
+    smoothest trajectory of a front that runs to the longest duration), yet it sets the front's
+    range. Rows that tie in contribution go in order of ``f1``; a row beyond the reference point
+    in an objective contributes nothing and goes first, an end too.
     Written here because no dependency of the package provides it (pymoo, a benchmark-only
     dependency, has it for n objectives, approximately).
 
@@ -518,10 +521,16 @@ def hypervolume_trim(F: object, keep: int, reference: object) -> np.ndarray:
     f1, f2 = f[order, 0].tolist(), f[order, 1].tolist()
     left, right = list(range(-1, m - 1)), list(range(1, m + 1))
 
+    protect = keep >= 2
+
     def contribution(i: int) -> float:
         width = (f1[right[i]] if right[i] < m else r[0]) - f1[i]
         height = (f2[left[i]] if left[i] >= 0 else r[1]) - f2[i]
-        return max(width, 0.0) * max(height, 0.0)
+        if width <= 0.0 or height <= 0.0:
+            return 0.0
+        if protect and (left[i] < 0 or right[i] >= m) and f1[i] < r[0] and f2[i] < r[1]:
+            return math.inf  # an end of the front, inside the reference box
+        return width * height
 
     current = [contribution(i) for i in range(m)]
     heap = [(c, i) for i, c in enumerate(current)]

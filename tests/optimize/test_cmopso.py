@@ -109,19 +109,21 @@ def random_front(rng: np.random.Generator, m: int) -> np.ndarray:
 
 def test_full_feasible_repository_sheds_its_least_hypervolume_contributions():
     # The greedy drop, one member at a time, rebuilt with hypervolume_2d's areas (independent
-    # of the neighbour boxes the trimming uses): the same members survive.
+    # of the neighbour boxes the trimming uses), the two ends kept: the same members survive.
     rng = np.random.default_rng(4)
     F = random_front(rng, 40)
     X = rng.random((40, 3))
     ref = np.array([12.0, 12.0])
     config = SwarmConfig(repository=15)
     kept = cmopso.archive_update(X, F, np.zeros(40), config, rng, ref)
-    alive = list(range(40))
+    alive = list(range(40))  # random_front is sorted by f1: the ends are rows 0 and 39
     while len(alive) > 15:
         total = hypervolume_2d(F[alive], ref)
-        loss = [total - hypervolume_2d(F[[j for j in alive if j != i]], ref) for i in alive]
-        alive.remove(alive[int(np.argmin(loss))])
+        inner = alive[1:-1]
+        loss = [total - hypervolume_2d(F[[j for j in alive if j != i]], ref) for i in inner]
+        alive.remove(inner[int(np.argmin(loss))])
     assert kept.tolist() == alive
+    assert {0, 39} <= set(kept.tolist())
     # It keeps more of the front's hypervolume than the paper's grid trimming does.
     grid = cmopso.archive_update(
         X, F, np.zeros(40), SwarmConfig(repository=15, trim="grid"), rng, ref
@@ -137,9 +139,14 @@ def test_hypervolume_trim_hand_worked_and_beyond_the_reference():
     assert hypervolume_trim(F, 2, ref).tolist() == [0, 1]
     assert hypervolume_trim(F, 1, ref).tolist() == [0]
     assert hypervolume_trim(F, 3, ref).tolist() == [0, 1, 2]
-    # A member beyond the reference point adds no area and is the first to go.
+    # A member beyond the reference point adds no area and is the first to go, an end too.
     G = np.array([[1.0, 4.0], [6.0, 0.5], [2.0, 3.5], [3.0, 1.0]])
     assert hypervolume_trim(G, 3, ref).tolist() == [0, 2, 3]
+    # The ends stay, even the one that adds least: (4.9, 0.9) adds 0.1 x 0.1 about (5, 5),
+    # (3, 1) adds 1.9 x 1 and (2, 2) 1 x 2.
+    H = np.array([[1.0, 4.0], [2.0, 2.0], [3.0, 1.0], [4.9, 0.9]])
+    assert hypervolume_trim(H, 3, ref).tolist() == [0, 1, 3]
+    assert hypervolume_trim(H, 2, ref).tolist() == [0, 3]
     with pytest.raises(InvalidInput, match="keep"):
         hypervolume_trim(F, 0, ref)
     with pytest.raises(InvalidInput, match="trim"):
