@@ -132,8 +132,9 @@ def test_full_feasible_repository_sheds_its_least_hypervolume_contributions():
 
 
 def test_hypervolume_trim_hand_worked_and_beyond_the_reference():
-    # Reference (5, 5): exclusive boxes 1 x 1, 1 x 0.5 and 2 x 2.5; the 0.5 goes first, then
-    # (1, 4) with 2 x 1 against (3, 1) with 2 x 3.
+    # Reference (5, 5): exclusive boxes 1 x 1, 1 x 0.5 and 2 x 2.5; the middle one goes first
+    # (the ends stay while two or more are kept). Keeping one, nothing is protected: (1, 4)
+    # with 2 x 1 goes against (3, 1) with 2 x 3.
     F = np.array([[3.0, 1.0], [1.0, 4.0], [2.0, 3.5]])
     ref = [5.0, 5.0]
     assert hypervolume_trim(F, 2, ref).tolist() == [0, 1]
