@@ -128,14 +128,15 @@ class PairBounds:
                 own = _signed(self.box_rot, self.box_centre, self.box_half, centre[:, None])
                 own = np.swapaxes(own, 1, 2)  # (k, L, B)
                 box = self.boxes
-                low[..., box] = np.maximum(low[..., box], own - self.link_outer[:, None])
+                boxed = np.maximum(low[..., box], own - self.link_outer[:, None])  # (k, L, B)
                 # The separating gap only where the pair may be near: farther pairs seldom decide
                 # anything, and its 3 x 3 products cost about what the GJK calls it saves.
-                near = np.nonzero(low[..., box] < SEPARATING_BELOW)
+                near = np.nonzero(boxed < SEPARATING_BELOW)
                 if near[0].size:
                     k_, l_, b_ = near
                     gap = self._separating_gap(rot[k_, l_], centre[k_, l_], l_, b_)
-                    low[k_, l_, box[b_]] = np.maximum(low[k_, l_, box[b_]], gap)
+                    boxed[near] = np.maximum(boxed[near], gap)
+                low[..., box] = boxed
                 high[..., box] = np.minimum(high[..., box], own)
             lower = low.reshape(rot.shape[0], -1)
             upper = high.reshape(rot.shape[0], -1)

@@ -370,8 +370,8 @@ def _rate_integral(
     for r in range(5):
         a[r] *= power
         power = power * width
-    hull = _BERNSTEIN_4.T @ a.reshape(5, -1)  # (5, p * dof) Bernstein coefficients
-    return np.abs(hull).mean(axis=0).reshape(a.shape[1:])
+    bernstein = _BERNSTEIN_4.T @ a.reshape(5, -1)  # (5, p * dof)
+    return np.abs(bernstein).mean(axis=0).reshape(a.shape[1:])
 
 
 def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:

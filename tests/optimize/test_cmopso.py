@@ -11,7 +11,7 @@ import pytest
 from hybridplan.config import SwarmConfig
 from hybridplan.errors import InvalidInput
 from hybridplan.optimize import cmopso
-from hybridplan.optimize.pareto import dominance_matrix, hypervolume_2d, hypervolume_trim
+from hybridplan.optimize.pareto import dominance_matrix, hypervolume_2d
 from hybridplan.optimize.problem import Evaluation
 
 
@@ -129,27 +129,6 @@ def test_full_feasible_repository_sheds_its_least_hypervolume_contributions():
         X, F, np.zeros(40), SwarmConfig(repository=15, trim="grid"), rng, ref
     )
     assert hypervolume_2d(F[kept], ref) > hypervolume_2d(F[grid], ref)
-
-
-def test_hypervolume_trim_hand_worked_and_beyond_the_reference():
-    # Reference (5, 5): exclusive boxes 1 x 1, 1 x 0.5 and 2 x 2.5; the middle one goes first
-    # (the ends stay while two or more are kept). Keeping one, nothing is protected: (1, 4)
-    # with 2 x 1 goes against (3, 1) with 2 x 3.
-    F = np.array([[3.0, 1.0], [1.0, 4.0], [2.0, 3.5]])
-    ref = [5.0, 5.0]
-    assert hypervolume_trim(F, 2, ref).tolist() == [0, 1]
-    assert hypervolume_trim(F, 1, ref).tolist() == [0]
-    assert hypervolume_trim(F, 3, ref).tolist() == [0, 1, 2]
-    # A member beyond the reference point adds no area and is the first to go, an end too.
-    G = np.array([[1.0, 4.0], [6.0, 0.5], [2.0, 3.5], [3.0, 1.0]])
-    assert hypervolume_trim(G, 3, ref).tolist() == [0, 2, 3]
-    # The ends stay, even the one that adds least: (4.9, 0.9) adds 0.1 x 0.1 about (5, 5),
-    # (3, 1) adds 1.9 x 1 and (2, 2) 1 x 2.
-    H = np.array([[1.0, 4.0], [2.0, 2.0], [3.0, 1.0], [4.9, 0.9]])
-    assert hypervolume_trim(H, 3, ref).tolist() == [0, 1, 3]
-    assert hypervolume_trim(H, 2, ref).tolist() == [0, 3]
-    with pytest.raises(InvalidInput, match="keep"):
-        hypervolume_trim(F, 0, ref)
     with pytest.raises(InvalidInput, match="trim"):
         SwarmConfig(trim="crowding")
 

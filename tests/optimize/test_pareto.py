@@ -19,6 +19,7 @@ from hybridplan.optimize.pareto import (
     front_mask,
     fuzzy_select,
     hypervolume_2d,
+    hypervolume_trim,
     nondominated_mask,
     relative_gaps,
     spacing,
@@ -476,6 +477,28 @@ class TestHypervolume2d:
     def test_bad_reference(self):
         with pytest.raises(InvalidInput, match=r"reference must have shape \(2,\) but has shape"):
             hypervolume_2d([[0, 0]], [1, 1, 1])
+
+
+class TestHypervolumeTrim:
+    def test_hand_worked_and_beyond_the_reference(self):
+        # Reference (5, 5): exclusive boxes 1 x 1, 1 x 0.5 and 2 x 2.5; the middle one goes first
+        # (the ends stay while two or more are kept). Keeping one, nothing is protected: (1, 4)
+        # with 2 x 1 goes against (3, 1) with 2 x 3.
+        F = np.array([[3.0, 1.0], [1.0, 4.0], [2.0, 3.5]])
+        ref = [5.0, 5.0]
+        assert hypervolume_trim(F, 2, ref).tolist() == [0, 1]
+        assert hypervolume_trim(F, 1, ref).tolist() == [0]
+        assert hypervolume_trim(F, 3, ref).tolist() == [0, 1, 2]
+        # A member beyond the reference point adds no area and is the first to go, an end too.
+        G = np.array([[1.0, 4.0], [6.0, 0.5], [2.0, 3.5], [3.0, 1.0]])
+        assert hypervolume_trim(G, 3, ref).tolist() == [0, 2, 3]
+        # The ends stay, even the one that adds least: (4.9, 0.9) adds 0.1 x 0.1 about (5, 5),
+        # (3, 1) adds 1.9 x 1 and (2, 2) 1 x 2.
+        H = np.array([[1.0, 4.0], [2.0, 2.0], [3.0, 1.0], [4.9, 0.9]])
+        assert hypervolume_trim(H, 3, ref).tolist() == [0, 1, 3]
+        assert hypervolume_trim(H, 2, ref).tolist() == [0, 3]
+        with pytest.raises(InvalidInput, match="keep"):
+            hypervolume_trim(F, 0, ref)
 
 
 # ----------------------------------------------------------------------------------------------
