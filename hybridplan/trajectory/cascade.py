@@ -29,13 +29,6 @@ from numba import njit
 MAX_NEWTON_STEPS = 40
 STEP_TOL = 1e-12  # in x: a simple stationary point is then found to ~1e-24 in value
 VALUE_TOL = 1e-15  # |f * step| relative to the largest |coefficient|
-# A proven bound on the error of an extreme value, relative to the sum of the moduli of its
-# span polynomial's coefficients (in x, as evaluated): Horner's rounding on [0, 1] is at most
-# 2 d u (d = 5, u = 2**-53: 1.1e-15); where a stationary point comes from Newton, the stop
-# rule |f(x) step| <= VALUE_TOL max|c_f| bounds the value's distance to the stationary value by
-# about d times that (5e-15); the scaling by the span length adds a few roundings. Measured
-# against exact rational arithmetic on the paper benchmark: at most 8.6e-16.
-VALUE_ERROR = 1e-13
 # The roots written per span: velocity's 4 (roots of the acceleration cascade's pieces), then
 # the acceleration's 3, the jerk's 2 and the snap's 1 (:func:`span_values`'s ``points``).
 ROOT_SLOTS = ((0, 4), (4, 7), (7, 9), (9, 10))
@@ -120,15 +113,18 @@ def extreme_values(
     bound: np.ndarray,
     points: np.ndarray,
     with_points: bool,
+    value_error: float,
 ) -> None:
     """Exact max and min of position, velocity, acceleration and jerk over all spans.
 
     ``coeffs (m, S, 6, dof)`` are the local Taylor coefficients in ``x``, ``spans (m, S)`` the span
-    lengths (s). Writes ``high`` and ``low`` ``(m, 4, dof)`` (orders 0..3 in SI units, the
-    ``r``-th time derivative being ``spans**-r`` times the ``x``-derivative); ``bound`` ``(m, 4,
-    dof)``, the largest over spans of the peak modulus raised by its proven error
-    (:data:`VALUE_ERROR`); and, if ``with_points``, the roots in ``x`` to ``points (m, S, dof,
-    10)`` (:data:`ROOT_SLOTS`). A non-finite coefficient makes its joint's values NaN.
+    lengths (s). Writes ``high`` and ``low`` ``(m, 4, dof)``: orders 0..3 in SI units, the
+    ``r``-th time derivative being ``spans**-r`` times the ``x``-derivative. Writes ``bound``
+    ``(m, 4, dof)``: the largest over spans of the peak modulus raised by its proven error,
+    ``value_error`` times the sum of the moduli of its polynomial's coefficients
+    (:data:`hybridplan.trajectory.limits.VALUE_ERROR`). If ``with_points``, writes the roots in
+    ``x`` to ``points (m, S, dof, 10)`` (:data:`ROOT_SLOTS`). A non-finite coefficient makes its
+    joint's values NaN.
     """
     m, n_spans, _, dof = coeffs.shape
     c = np.empty(6)
@@ -198,7 +194,7 @@ def extreme_values(
                     size = 0.0  # the sum of |coefficients| the error bound is relative to
                     for r in range(6 - order):
                         size += abs(poly[r])
-                    peak = max(abs(hi), abs(lo)) + VALUE_ERROR * size * scale
+                    peak = max(abs(hi), abs(lo)) + value_error * size * scale
                     high[i, order, j] = max(high[i, order, j], hi)
                     low[i, order, j] = min(low[i, order, j], lo)
                     bound[i, order, j] = max(bound[i, order, j], peak)
@@ -220,14 +216,17 @@ class Ranges:
     points: np.ndarray
 
 
-def ranges(coeffs: np.ndarray, spans: np.ndarray, points: bool = False) -> Ranges:
+def ranges(
+    coeffs: np.ndarray, spans: np.ndarray, value_error: float, points: bool = False
+) -> Ranges:
     """:func:`extreme_values` of ``coeffs (m, S, 6, dof)`` and ``spans (m, S)``, with its outputs
-    allocated; the roots too when ``points``."""
+    allocated; the roots too when ``points``. ``value_error`` is an argument, not a global the
+    compiled loop would freeze in its cache."""
     # C-contiguous float64 throughout, so that numba compiles (and caches) one signature.
     coeffs = np.ascontiguousarray(coeffs, dtype=float)
     spans = np.ascontiguousarray(spans, dtype=float)
     m, n_spans, _, dof = coeffs.shape
     high, low, bound = (np.empty((m, 4, dof)) for _ in range(3))
     roots = np.empty((m, n_spans, dof, 10) if points else (0, 0, 0, 10))
-    extreme_values(coeffs, spans, high, low, bound, roots, points)
+    extreme_values(coeffs, spans, high, low, bound, roots, points, value_error)
     return Ranges(high, low, bound, roots)

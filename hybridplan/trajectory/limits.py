@@ -17,13 +17,21 @@ import numpy as np
 if TYPE_CHECKING:
     from .cascade import Ranges
 
+# A proven bound on the error of an extreme value, relative to the sum of the moduli of its
+# span polynomial's coefficients (in x, as evaluated): Horner's rounding on [0, 1] is at most
+# 2 d u (d = 5, u = 2**-53: 1.1e-15); where a stationary point comes from Newton, the stop
+# rule |f(x) step| <= 1e-15 max|c_f| (cascade.VALUE_TOL) bounds the value's distance to the
+# stationary value by about d times that (5e-15); the scaling by the span length adds a few
+# roundings. Measured against exact rational arithmetic on the paper benchmark: at most 8.6e-16.
+VALUE_ERROR = 1e-13
+
 
 def _ranges(coeffs: np.ndarray, spans: np.ndarray, points: bool = False) -> Ranges:
     """:func:`hybridplan.trajectory.cascade.ranges`, imported on the first call: numba takes
     about 0.6 s to import, which a command that plans nothing need not pay."""
     from .cascade import ranges
 
-    return ranges(coeffs, spans, points)
+    return ranges(coeffs, spans, VALUE_ERROR, points)
 
 
 @dataclass(frozen=True)
@@ -67,7 +75,7 @@ class LimitCheck:
     limits (derivative ``r`` scales as ``c ** -r``; ``c < 1`` means the candidate could run
     faster); ``inf`` where the position band is left, which no time scaling repairs.
     ``time_scale_error`` ``(m,)``: a proven bound on the relative error of ``time_scale`` from
-    the rounding of the extrema (:data:`hybridplan.trajectory.cascade.VALUE_ERROR`); a factor
+    the rounding of the extrema (:data:`VALUE_ERROR`); a factor
     ``c (1 + e)`` with ``e`` above it meets the limits.
     """
 

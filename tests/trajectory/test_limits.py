@@ -23,8 +23,7 @@ import hybridplan as hp
 from hybridplan import paper
 from hybridplan.config import BoundaryConditions, Limits
 from hybridplan.optimize.problem import TrajectoryProblem
-from hybridplan.trajectory.cascade import VALUE_ERROR
-from hybridplan.trajectory.limits import Extrema, extrema, limit_check
+from hybridplan.trajectory.limits import VALUE_ERROR, Extrema, extrema, limit_check
 from hybridplan.trajectory.spline import ViaPointSpline, build_batch
 
 BENCH_VIA = paper.via()
