@@ -203,6 +203,23 @@ def test_extrema_shapes_and_batch_rows_are_independent():
         np.testing.assert_allclose(one.minimum[0], ex.minimum[i], rtol=1e-14, atol=1e-14)
 
 
+def test_a_non_finite_coefficient_makes_only_its_joint_not_a_number():
+    """Overflowed coefficients must not pass for small extrema: the joint's values are NaN, and
+    the other joints and candidates are unchanged."""
+    rng = np.random.default_rng(4)
+    built = build_batch(rng.uniform(0.05, 5.0, size=(3, 5)), BENCH_VIA, np.zeros((2, 3, 6)), "free")
+    clean = extrema(built.coeffs, built.intervals)
+    for bad in (np.inf, -np.inf, np.nan):
+        coeffs = built.coeffs.copy()
+        coeffs[1, 2, 4, 3] = bad  # candidate 1, span 2, x**4, joint 3
+        ex = extrema(coeffs, built.intervals)
+        assert np.all(np.isnan(ex.maximum[1, :, 3])) and np.all(np.isnan(ex.minimum[1, :, 3]))
+        keep = np.ones(ex.maximum.shape, bool)
+        keep[1, :, 3] = False
+        np.testing.assert_array_equal(ex.maximum[keep], clean.maximum[keep])
+        np.testing.assert_array_equal(ex.minimum[keep], clean.minimum[keep])
+
+
 # ----------------------------------------------------------------------------------------------
 # hand-worked polynomials
 # ----------------------------------------------------------------------------------------------
