@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from ..errors import InvalidInput
 from ..trajectory.polynomial import bernstein_matrix, derivative_coeffs
@@ -338,40 +339,96 @@ def link_motion(
     end (``axis0``, ``axis1`` ``(p, L, dof)``, :func:`.kinematics.axis_distances`) grows by at
     most the box's travel relative to joint ``j``'s frame, ``sum_{k>j} V_k R_lk``, and never
     exceeds the configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
-    travel = _rate_integral(coeffs, cand, span, x0, x1)  # (p, dof)
-    own = travel[:, None, :] * arms[None]  # (p, L, dof): V_k R_lk
-    later = np.cumsum(own[..., ::-1], axis=-1)[..., ::-1] - own  # sum over k > j
-    lever = np.minimum(np.minimum(axis0, axis1) + later, arms[None])
-    return np.einsum("pj,plj->pl", travel, lever)
+    out = np.empty(axis0.shape[:2])
+    _link_motion(
+        *_contiguous(arms, coeffs, x0, x1, axis0, axis1),
+        np.ascontiguousarray(cand, dtype=np.int64),
+        np.ascontiguousarray(span, dtype=np.int64),
+        _BERNSTEIN_4,
+        out,
+    )
+    return out
 
 
 def _rate_integral(
     coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x0: np.ndarray, x1: np.ndarray
 ) -> np.ndarray:
     """``(p, dof)`` bound on ``int_0^1 |dq_j/du| du`` (how far joint ``j`` travels, back and
-    forth) between ``x0`` and ``x1`` of a span, ``u`` in ``[0, 1]`` on that sub-interval.
+    forth) between ``x0`` and ``x1`` of a span, ``u`` in ``[0, 1]`` on that sub-interval
+    (:func:`_travel`, one interval at a time)."""
+    coeffs, x0, x1 = _contiguous(coeffs, x0, x1)
+    out = np.empty((x0.size, coeffs.shape[-1]))
+    for i in range(x0.size):
+        _travel(coeffs[cand[i], span[i]], x0[i], x1[i], _BERNSTEIN_4, out[i])
+    return out
+
+
+def _contiguous(*arrays: np.ndarray) -> list[np.ndarray]:
+    """C-contiguous float64 copies where needed: the compiled loops take one array type."""
+    return [np.ascontiguousarray(a, dtype=float) for a in arrays]
+
+
+@njit(cache=True)
+def _travel(c: np.ndarray, x0: float, x1: float, bernstein: np.ndarray, out: np.ndarray) -> None:
+    """:func:`_rate_integral` of one interval: ``c`` ``(6, dof)`` the span's coefficients,
+    ``bernstein`` the quartic's Bernstein matrix, ``out`` ``(dof,)``.
 
     With ``b_i`` the Bernstein coefficients of the derivative's restriction (a quartic),
     ``|sum_i b_i B_i(u)| <= sum_i |b_i| B_i(u)`` and every ``B_i`` integrates to 1/5, so the
     mean of ``|b_i|`` bounds the integral. It never exceeds the hull ``max |b_i|`` (a bound on
     the rate), and equals the exact travel ``|q_j(x1) - q_j(x0)|`` wherever the ``b_i`` share a
-    sign: on coarse intervals, where the rate varies most, it is the much tighter of the two."""
-    c = np.moveaxis(coeffs[cand, span], 1, 0)  # (6, p, dof): the power of x first
-    # dq/dx, then a Taylor shift to x0 (repeated synthetic division) and a scaling to the
-    # sub-interval, each on contiguous (p, dof) rows (three times faster than along a last axis
-    # of five coefficients, measured).
-    a = c[1:] * np.arange(1.0, 6.0)[:, None, None]  # (5, p, dof)
-    shift = x0[:, None]
-    for i in range(4):
-        for k in range(3, i - 1, -1):
-            a[k] += shift * a[k + 1]
-    width = (x1 - x0)[:, None]
-    power = width.copy()
-    for r in range(5):
-        a[r] *= power
-        power = power * width
-    bernstein = _BERNSTEIN_4.T @ a.reshape(5, -1)  # (5, p * dof)
-    return np.abs(bernstein).mean(axis=0).reshape(a.shape[1:])
+    sign: on coarse intervals, where the rate varies most, it is the much tighter of the two.
+    Compiled (numba), as the other per-interval loops of the certificate: over numpy arrays of
+    five coefficients its twenty operations cost more than the arithmetic."""
+    width = x1 - x0
+    a = np.empty(5)
+    for j in range(c.shape[1]):
+        # dq/dx, then a Taylor shift to x0 (repeated synthetic division) and a scaling to the
+        # sub-interval.
+        for r in range(5):
+            a[r] = (r + 1) * c[r + 1, j]
+        for i in range(4):
+            for k in range(3, i - 1, -1):
+                a[k] += x0 * a[k + 1]
+        power = width
+        for r in range(5):
+            a[r] *= power
+            power *= width
+        total = 0.0
+        for i in range(5):
+            b = 0.0
+            for r in range(i + 1):  # the matrix is upper triangular
+                b += bernstein[r, i] * a[r]
+            total += abs(b)
+        out[j] = total / 5.0
+
+
+@njit(cache=True)
+def _link_motion(
+    arms: np.ndarray,
+    coeffs: np.ndarray,
+    x0: np.ndarray,
+    x1: np.ndarray,
+    axis0: np.ndarray,
+    axis1: np.ndarray,
+    cand: np.ndarray,
+    span: np.ndarray,
+    bernstein: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`link_motion` into ``out`` ``(p, L)``."""
+    n_links, dof = arms.shape
+    travel = np.empty(dof)
+    for i in range(x0.size):
+        _travel(coeffs[cand[i], span[i]], x0[i], x1[i], bernstein, travel)
+        for b in range(n_links):
+            later = 0.0  # sum over k > j of V_k R_bk, accumulated from the last joint back
+            total = 0.0
+            for j in range(dof - 1, -1, -1):
+                lever = min(min(axis0[i, b, j], axis1[i, b, j]) + later, arms[b, j])
+                total += travel[j] * lever
+                later += travel[j] * arms[b, j]
+            out[i, b] = total
 
 
 def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:
