@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from ..robot import LinkBox
@@ -51,21 +52,38 @@ SEPARATING_BELOW = 0.1
 def _signed(
     rot: np.ndarray, centre: np.ndarray, half: np.ndarray, points: np.ndarray
 ) -> np.ndarray:
-    """Signed distance from boxes (rotations ``(..., 3, 3)``, centres ``(..., 3)``, half
-    extents broadcasting to ``(..., 3)``) to points ``(..., N, 3)``: ``(..., N)``."""
-    rel = points - centre[..., None, :]
-    r0, r1, r2 = rel[..., 0], rel[..., 1], rel[..., 2]
-    # The point in the box frame, R^T rel, one coordinate at a time: each product is over whole
-    # (..., N) arrays, not over a last axis of 3 (twice as fast, measured).
-    outside = np.zeros(r0.shape)
-    inside = np.full(r0.shape, -np.inf)
-    for c in range(3):
-        R = rot[..., None, :, c]  # (..., 1, 3): column c
-        local = np.abs(R[..., 0] * r0 + R[..., 1] * r1 + R[..., 2] * r2)
-        excess = local - half[..., None, c]
-        outside += np.maximum(excess, 0.0) ** 2
-        inside = np.maximum(inside, excess)
-    return np.sqrt(outside) + np.minimum(inside, 0.0)  # minus the depth when inside
+    """Signed distance from boxes ``a`` (rotations ``rot (A, 3, 3)``, centres ``centre (A, 3)``,
+    half extents ``half[a % H]`` of ``(H, 3)``) to the points ``points[a % P]`` of ``(P, N, 3)``:
+    ``(A, N)``. The cycling rows broadcast: ``H`` and ``P`` are 1, ``A`` or a divisor of ``A``
+    (``A = k L`` boxes of ``L`` links against ``(L, 3)`` half extents)."""
+    out = np.empty((rot.shape[0], points.shape[1]))
+    rot, centre, half, points = (
+        np.ascontiguousarray(v, dtype=float) for v in (rot, centre, half, points)
+    )
+    _signed_rows(rot, centre, half, points, out)
+    return out
+
+
+@njit(cache=True)
+def _signed_rows(
+    rot: np.ndarray, centre: np.ndarray, half: np.ndarray, points: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`_signed` into ``out``; compiled (numba): over numpy arrays each of its fifteen
+    operations was a pass over every box-point pair."""
+    n_half, n_points = half.shape[0], points.shape[0]
+    for a in range(rot.shape[0]):
+        h, pts = half[a % n_half], points[a % n_points]
+        for n in range(pts.shape[0]):
+            r0 = pts[n, 0] - centre[a, 0]
+            r1 = pts[n, 1] - centre[a, 1]
+            r2 = pts[n, 2] - centre[a, 2]
+            outside = 0.0
+            inside = -np.inf
+            for c in range(3):  # the point in the box frame, R^T rel
+                excess = abs(rot[a, 0, c] * r0 + rot[a, 1, c] * r1 + rot[a, 2, c] * r2) - h[c]
+                outside += max(excess, 0.0) ** 2
+                inside = max(inside, excess)
+            out[a, n] = np.sqrt(outside) + min(inside, 0.0)  # minus the depth when inside
 
 
 class PairBounds:
@@ -116,17 +134,27 @@ class PairBounds:
         both are the exact distance and GJK is not needed at all.
         """
         rot, centre = frames  # (k, L, 3, 3), (k, L, 3)
+        k, n_links = centre.shape[:2]
         if self.tree is None:
-            signed = _signed(rot, centre, self.link_half[None], self.center[None, None])
+            signed = _signed(
+                rot.reshape(-1, 3, 3), centre.reshape(-1, 3), self.link_half, self.center[None]
+            ).reshape(k, n_links, -1)
             if self.rounded.size:
                 r = self.rounded
-                parts = _signed(rot[:, r], centre[:, r], self.core[None], self.center[None, None])
+                parts = _signed(
+                    rot[:, r].reshape(-1, 3, 3),
+                    centre[:, r].reshape(-1, 3),
+                    self.core,
+                    self.center[None],
+                ).reshape(k, r.size, -1)
                 signed[:, r] = np.maximum(signed[:, r], parts - self.rounding[None, :, None])
             low, high = signed - self.outer, signed - self.inner  # (k, L, O)
             if self.boxes.size:
-                # (k, B, L): each box obstacle to every link box's centre.
-                own = _signed(self.box_rot, self.box_centre, self.box_half, centre[:, None])
-                own = np.swapaxes(own, 1, 2)  # (k, L, B)
+                # (k, L, B): each box obstacle to every link box's centre.
+                own = _signed(
+                    self.box_rot, self.box_centre, self.box_half, centre.reshape(1, -1, 3)
+                )
+                own = own.reshape(-1, k, n_links).transpose(1, 2, 0)
                 box = self.boxes
                 boxed = np.maximum(low[..., box], own - self.link_outer[:, None])  # (k, L, B)
                 # The separating gap only where the pair may be near: farther pairs seldom decide
@@ -187,13 +215,14 @@ class PairBounds:
     def _link_signed(
         self, rot: np.ndarray, centre: np.ndarray, i: int, points: np.ndarray
     ) -> np.ndarray:
-        """Link ``i``'s signed distance bound to points (as :func:`_signed`): its box's, or the
-        larger of its two parts' when its edges are rounded."""
-        signed = _signed(rot, centre, self.link_half[i], points)
+        """Link ``i``'s signed distance bound to points (as :func:`_signed`, ``rot (k, 3, 3)``,
+        ``points`` ``(k or 1, N, 3)``): its box's, or the larger of its two parts' when its
+        edges are rounded."""
+        signed = _signed(rot, centre, self.link_half[i : i + 1], points)
         where = np.flatnonzero(self.rounded == i)
         if where.size:
             j = int(where[0])
-            rounded = _signed(rot, centre, self.core[j], points) - self.rounding[j]
+            rounded = _signed(rot, centre, self.core[j : j + 1], points) - self.rounding[j]
             signed = np.maximum(signed, rounded)
         return signed
 

@@ -340,13 +340,9 @@ def link_motion(
     most the box's travel relative to joint ``j``'s frame, ``sum_{k>j} V_k R_lk``, and never
     exceeds the configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
     out = np.empty(axis0.shape[:2])
-    _link_motion(
-        *_contiguous(arms, coeffs, x0, x1, axis0, axis1),
-        np.ascontiguousarray(cand, dtype=np.int64),
-        np.ascontiguousarray(span, dtype=np.int64),
-        _BERNSTEIN_4,
-        out,
-    )
+    arms, coeffs, x0, x1, axis0, axis1 = _contiguous(arms, coeffs, x0, x1, axis0, axis1)
+    cand, span = (np.ascontiguousarray(v, dtype=np.int64) for v in (cand, span))
+    _link_motion(arms, coeffs, x0, x1, axis0, axis1, cand, span, _BERNSTEIN_4, out)
     return out
 
 

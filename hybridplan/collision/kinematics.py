@@ -1,40 +1,22 @@
-"""Batched kinematics of the link boxes: joint frames, box frames and lever arms, vectorised.
+"""Batched kinematics of the link boxes: joint frames, box frames and lever arms.
 
 The collision certificate needs the poses of every link box at hundreds of thousands of
 configurations per swarm iteration; Pinocchio's Python API evaluates one configuration per call,
 so the product of the model's constant joint placements and the joint motions is written out
-here over whole batches (and checked against :meth:`Robot.forward_kinematics` in the tests).
+here (and checked against :meth:`Robot.forward_kinematics` in the tests), as one loop over the
+configurations compiled with numba: over numpy arrays of configurations its 3 x 3 products
+took a pass per entry and a fifth of a swarm run with obstacles.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..robot import LinkBox, Robot
-from ..robot.joints import JointAxis, rotation_about
-
-
-def _world_axis(R: np.ndarray, joint: JointAxis) -> np.ndarray:
-    """The joint's axis in the world ``(3, k)``, given its frame's rotations ``R (3, 3, k)``."""
-    if joint.aligned is not None:
-        return R[:, joint.aligned]
-    return _apply(R, joint.axis)
-
-
-def _right_multiply(R: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """``R @ M`` for rotations ``R (3, 3, k)`` (configurations last) and one ``M (3, 3)``."""
-    return (
-        R[:, 0:1] * M[0][None, :, None]
-        + R[:, 1:2] * M[1][None, :, None]
-        + R[:, 2:3] * M[2][None, :, None]
-    )
-
-
-def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``R @ v`` for rotations ``R (3, 3, k)`` and one vector ``v (3,)``: ``(3, k)``."""
-    return R[:, 0] * v[0] + R[:, 1] * v[1] + R[:, 2] * v[2]
 
 
 def pose_stack(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -47,48 +29,222 @@ def pose_stack(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
+# Joint kinds of the compiled chain: revolute about an axis of its frame (x, y or z), revolute
+# about another axis, prismatic.
+_ALIGNED, _UNALIGNED, _PRISMATIC = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class _Chain:
+    """A robot's serial chain and link boxes as arrays for :func:`_chain_frames`."""
+
+    rotation: np.ndarray  # (dof, 3, 3): the joints' constant placements in their parents
+    translation: np.ndarray  # (dof, 3)
+    kind: np.ndarray  # (dof,): _ALIGNED, _UNALIGNED or _PRISMATIC
+    aligned: np.ndarray  # (dof,): the axis index where aligned, else -1
+    axis: np.ndarray  # (dof, 3): unit axes in the joint frames
+    carrier: np.ndarray  # (L,): the joint each box rides on
+    box_rotation: np.ndarray  # (L, 3, 3): the boxes' placements on their joints
+    box_translation: np.ndarray  # (L, 3)
+    radius: np.ndarray  # (L,): the boxes' bounding radii
+
+    @staticmethod
+    def of(robot: Robot, links: Sequence[LinkBox]) -> _Chain:
+        placements = [robot.model.jointPlacements[j + 1] for j in range(robot.dof)]
+        kinds = [
+            _PRISMATIC if j.kind == "P" else _ALIGNED if j.aligned is not None else _UNALIGNED
+            for j in robot.joints
+        ]
+        return _Chain(
+            np.array([p.rotation for p in placements], dtype=float).reshape(-1, 3, 3),
+            np.array([p.translation for p in placements], dtype=float).reshape(-1, 3),
+            np.array(kinds, dtype=np.int64),
+            np.array([-1 if j.aligned is None else j.aligned for j in robot.joints], np.int64),
+            np.array([j.axis for j in robot.joints], dtype=float).reshape(-1, 3),
+            np.array([b.joint for b in links], dtype=np.int64),
+            np.array([b.placement[:3, :3] for b in links], dtype=float).reshape(-1, 3, 3),
+            np.array([b.placement[:3, 3] for b in links], dtype=float).reshape(-1, 3),
+            np.array([b.bounding_radius for b in links], dtype=float),
+        )
+
+
+@dataclass(frozen=True)
+class _Frames:
+    """What :func:`_frames` computes for ``k`` configurations: the joint frames ``(k, dof, 3,
+    3)`` and ``(k, dof, 3)``, the boxes' ``(k, L, 3, 3)`` and ``(k, L, 3)``, and (when asked)
+    the boxes' axis distances ``(k, L, dof)``."""
+
+    joint_rot: np.ndarray
+    joint_origin: np.ndarray
+    box_rot: np.ndarray
+    box_centre: np.ndarray
+    axis: np.ndarray
+
+
+def _frames(
+    robot: Robot,
+    links: Sequence[LinkBox],
+    Q: np.ndarray,
+    arms: np.ndarray | None = None,
+) -> _Frames:
+    """Joint and box frames of configurations ``Q (k, dof)``; with the lever arms ``arms (L,
+    dof)``, the boxes' axis distances too (:func:`axis_distances`)."""
+    chain = _Chain.of(robot, links)
+    Q = np.ascontiguousarray(Q, dtype=float)
+    k, dof, n_links = Q.shape[0], robot.dof, len(links)
+    out = _Frames(
+        np.empty((k, dof, 3, 3)),
+        np.empty((k, dof, 3)),
+        np.empty((k, n_links, 3, 3)),
+        np.empty((k, n_links, 3)),
+        np.empty((k, n_links, dof) if arms is not None else (0, n_links, dof)),
+    )
+    _chain_frames(
+        Q,
+        chain.rotation,
+        chain.translation,
+        chain.kind,
+        chain.aligned,
+        chain.axis,
+        chain.carrier,
+        chain.box_rotation,
+        chain.box_translation,
+        chain.radius,
+        np.zeros((n_links, dof)) if arms is None else np.ascontiguousarray(arms, dtype=float),
+        arms is not None,
+        out.joint_rot,
+        out.joint_origin,
+        out.box_rot,
+        out.box_centre,
+        out.axis,
+    )
+    return out
+
+
+@njit(cache=True)
+def _chain_frames(
+    Q: np.ndarray,
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    kind: np.ndarray,
+    aligned: np.ndarray,
+    axis: np.ndarray,
+    carrier: np.ndarray,
+    box_rotation: np.ndarray,
+    box_translation: np.ndarray,
+    radius: np.ndarray,
+    arms: np.ndarray,
+    with_axis: bool,
+    joint_rot: np.ndarray,
+    joint_origin: np.ndarray,
+    box_rot: np.ndarray,
+    box_centre: np.ndarray,
+    axis_out: np.ndarray,
+) -> None:
+    """:func:`_frames`, one configuration at a time: the product of the constant placements and
+    the joint motions down the chain, then each box's placement on its joint frame, then each
+    box's distance from the axes of the revolute joints that carry it."""
+    dof, n_links = rotation.shape[0], carrier.shape[0]
+    R = np.empty((3, 3))
+    M = np.empty((3, 3))
+    p = np.empty(3)
+    direction = np.empty(3)
+    turn = np.empty((3, 3))
+    for i in range(Q.shape[0]):
+        R[:] = 0.0
+        R[0, 0] = R[1, 1] = R[2, 2] = 1.0
+        p[:] = 0.0
+        for j in range(dof):
+            for a in range(3):  # p += R t, then R = R M (the placement)
+                p[a] += R[a, 0] * translation[j, 0] + R[a, 1] * translation[j, 1]
+                p[a] += R[a, 2] * translation[j, 2]
+            for a in range(3):
+                for c in range(3):
+                    M[a, c] = R[a, 0] * rotation[j, 0, c] + R[a, 1] * rotation[j, 1, c]
+                    M[a, c] += R[a, 2] * rotation[j, 2, c]
+            R[:] = M
+            q = Q[i, j]
+            if kind[j] == _PRISMATIC:
+                for a in range(3):
+                    if aligned[j] >= 0:
+                        p[a] += R[a, aligned[j]] * q
+                    else:
+                        v = axis[j]
+                        p[a] += (R[a, 0] * v[0] + R[a, 1] * v[1] + R[a, 2] * v[2]) * q
+            elif kind[j] == _ALIGNED:
+                # Rotation about local axis e: the two other columns turn into each other.
+                e = aligned[j]
+                b0, b1 = (e + 1) % 3, (e + 2) % 3
+                cos, sin = np.cos(q), np.sin(q)
+                for a in range(3):
+                    ra, rb = R[a, b0], R[a, b1]
+                    R[a, b0] = cos * ra + sin * rb
+                    R[a, b1] = cos * rb - sin * ra
+            else:
+                # Rodrigues: cos I + sin [u]x + (1 - cos) u u^T, multiplied on the right.
+                u = axis[j]
+                cos, sin = np.cos(q), np.sin(q)
+                for a in range(3):
+                    for c in range(3):
+                        turn[a, c] = (1.0 - cos) * u[a] * u[c] + (cos if a == c else 0.0)
+                turn[0, 1] -= sin * u[2]
+                turn[0, 2] += sin * u[1]
+                turn[1, 0] += sin * u[2]
+                turn[1, 2] -= sin * u[0]
+                turn[2, 0] -= sin * u[1]
+                turn[2, 1] += sin * u[0]
+                for a in range(3):
+                    for c in range(3):
+                        M[a, c] = R[a, 0] * turn[0, c] + R[a, 1] * turn[1, c] + R[a, 2] * turn[2, c]
+                R[:] = M
+            joint_rot[i, j] = R
+            joint_origin[i, j] = p
+        for b in range(n_links):
+            Rj, pj = joint_rot[i, carrier[b]], joint_origin[i, carrier[b]]
+            for a in range(3):
+                for c in range(3):
+                    box_rot[i, b, a, c] = (
+                        Rj[a, 0] * box_rotation[b, 0, c]
+                        + Rj[a, 1] * box_rotation[b, 1, c]
+                        + Rj[a, 2] * box_rotation[b, 2, c]
+                    )
+                box_centre[i, b, a] = pj[a] + (
+                    Rj[a, 0] * box_translation[b, 0]
+                    + Rj[a, 1] * box_translation[b, 1]
+                    + Rj[a, 2] * box_translation[b, 2]
+                )
+        if not with_axis:
+            continue
+        for b in range(n_links):
+            for j in range(dof):
+                axis_out[i, b, j] = arms[b, j]
+                if kind[j] == _PRISMATIC or carrier[b] < j:
+                    continue
+                Rj = joint_rot[i, j]
+                for a in range(3):
+                    if aligned[j] >= 0:
+                        direction[a] = Rj[a, aligned[j]]
+                    else:
+                        v = axis[j]
+                        direction[a] = Rj[a, 0] * v[0] + Rj[a, 1] * v[1] + Rj[a, 2] * v[2]
+                along, square = 0.0, 0.0
+                for a in range(3):
+                    rel = box_centre[i, b, a] - joint_origin[i, j, a]
+                    along += rel * direction[a]
+                    square += rel * rel
+                off = np.sqrt(max(square - along * along, 0.0)) + radius[b]
+                axis_out[i, b, j] = min(off, arms[b, j])
+
+
 def joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotations ``(k, dof, 3, 3)`` and origins ``(k, dof, 3)`` of the joint frames for
     configurations ``Q (k, dof)``.
 
-    The product of the model's constant joint placements and the joint motions, vectorised over
+    The product of the model's constant joint placements and the joint motions, compiled over
     configurations (see the module docstring for why it is written by hand).
     """
-    rots, origins = _joint_frames(robot, Q)
-    return np.moveaxis(rots, -1, 0), np.moveaxis(origins, -1, 0)
-
-
-def _joint_frames(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`joint_frames` with the configurations last: ``(dof, 3, 3, k)`` and
-    ``(dof, 3, k)``. Every product then runs over contiguous rows of ``k`` numbers, two to
-    three times faster than over stacks of 3 x 3 matrices (measured)."""
-    k = Q.shape[0]
-    rots = np.empty((robot.dof, 3, 3, k))
-    origins = np.empty((robot.dof, 3, k))
-    R = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, k))
-    p = np.zeros((3, k))
-    for j, joint in enumerate(robot.joints):
-        placement = robot.model.jointPlacements[j + 1]
-        p = p + _apply(R, placement.translation)
-        R = _right_multiply(R, placement.rotation)
-        q = Q[:, j]
-        if joint.kind == "P":
-            p = p + _world_axis(R, joint) * q
-        elif joint.aligned is not None:
-            # Rotation about local axis e: the two other columns turn into each other.
-            axis = joint.aligned
-            a, b = [(1, 2), (2, 0), (0, 1)][axis]
-            c, s = np.cos(q), np.sin(q)
-            turned = np.empty_like(R)
-            turned[:, axis] = R[:, axis]
-            turned[:, a] = c * R[:, a] + s * R[:, b]
-            turned[:, b] = c * R[:, b] - s * R[:, a]
-            R = turned
-        else:
-            R = np.einsum("abk,bck->ack", R, rotation_about(joint.axis, q))
-        rots[j] = R
-        origins[j] = p
-    return rots, origins
+    out = _frames(robot, (), Q)
+    return out.joint_rot, out.joint_origin
 
 
 def joint_poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
@@ -101,50 +257,16 @@ def link_frames(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rotations ``(k, L, 3, 3)`` and centres ``(k, L, 3)`` of the link boxes ``links`` for
     configurations ``Q (k, dof)``."""
-    return _stacked(*_box_frames(*_joint_frames(robot, Q), links))
-
-
-def _box_frames(
-    rots: np.ndarray, origins: np.ndarray, links: Sequence[LinkBox]
-) -> tuple[np.ndarray, np.ndarray]:
-    """The boxes' rotations ``(L, 3, 3, k)`` and centres ``(L, 3, k)``, configurations last:
-    each box's joint frame times its placement, for all boxes at once (the same products, in
-    the same order, as :func:`_right_multiply` and :func:`_apply` per box)."""
-    k = rots.shape[-1]
-    if not links:
-        return np.zeros((0, 3, 3, k)), np.zeros((0, 3, k))
-    carrier = [box.joint for box in links]
-    Rj = rots[carrier]  # (L, 3, 3, k)
-    M = np.stack([box.placement[:3, :3] for box in links])  # (L, 3, 3)
-    t = np.stack([box.placement[:3, 3] for box in links])  # (L, 3)
-    R = (
-        Rj[:, :, 0:1] * M[:, None, 0, :, None]
-        + Rj[:, :, 1:2] * M[:, None, 1, :, None]
-        + Rj[:, :, 2:3] * M[:, None, 2, :, None]
-    )
-    p = origins[carrier] + (
-        Rj[:, :, 0] * t[:, None, 0, None]
-        + Rj[:, :, 1] * t[:, None, 1, None]
-        + Rj[:, :, 2] * t[:, None, 2, None]
-    )
-    return R, p
+    out = _frames(robot, links, Q)
+    return out.box_rot, out.box_centre
 
 
 def frames_and_joints(
     robot: Robot, links: Sequence[LinkBox], Q: np.ndarray
 ) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
     """:func:`link_frames` and :func:`joint_frames` of ``Q`` from one pass of the kinematics."""
-    rots, origins = _joint_frames(robot, Q)
-    boxes = _stacked(*_box_frames(rots, origins, links))
-    return boxes, (np.moveaxis(rots, -1, 0), np.moveaxis(origins, -1, 0))
-
-
-def _stacked(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The boxes' frames as ``(k, L, 3, 3)`` and ``(k, L, 3)``, configurations first."""
-    return (
-        np.ascontiguousarray(np.moveaxis(R, -1, 0)),
-        np.ascontiguousarray(np.moveaxis(p, -1, 0)),
-    )
+    out = _frames(robot, links, Q)
+    return (out.box_rot, out.box_centre), (out.joint_rot, out.joint_origin)
 
 
 def link_lever_arms(robot: Robot, links: Sequence[LinkBox]) -> np.ndarray:
@@ -191,24 +313,5 @@ def axis_distances(
     A revolute joint turning at ``dq_j/dt`` moves a point at ``|dq_j/dt|`` times its distance
     from the axis, so these are the lever arms of the configuration, 2-3 times tighter than the
     configuration-free ones on the PUMA 560's paths."""
-    rots, origins = _joint_frames(robot, Q)
-    R, p = _box_frames(rots, origins, links)
-    out = np.empty((Q.shape[0], len(links), robot.dof))
-    out[:] = arms
-    if not links:
-        return _stacked(R, p), out
-    centres = p  # (L, 3, k)
-    carrier = np.array([box.joint for box in links])
-    radius = np.array([box.bounding_radius for box in links])[:, None]
-    for j, joint in enumerate(robot.joints):
-        if joint.kind != "R":
-            continue
-        moved = np.flatnonzero(carrier >= j)  # the boxes joint j carries, all at once
-        direction, origin = _world_axis(rots[j], joint), origins[j]  # (3, k) each
-        rel = centres[moved] - origin  # (n, 3, k)
-        r0, r1, r2 = rel[:, 0], rel[:, 1], rel[:, 2]
-        along = r0 * direction[0] + r1 * direction[1] + r2 * direction[2]
-        square = r0 * r0 + r1 * r1 + r2 * r2 - along * along
-        off = np.sqrt(np.maximum(square, 0.0)) + radius[moved]
-        out[:, moved, j] = np.minimum(off, arms[moved, j][:, None]).T
-    return _stacked(R, p), out
+    out = _frames(robot, links, Q, arms)
+    return (out.box_rot, out.box_centre), out.axis

@@ -107,13 +107,3 @@ def to_pinocchio(joints: tuple[JointAxis, ...], nq: int, q: np.ndarray) -> np.nd
         else:
             out[joint.index_q] = q[j]
     return out
-
-
-def rotation_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations ``(3, 3, k)`` by the angles ``(k,)`` about the unit ``axis`` (Rodrigues:
-    ``cos I + sin [u]x + (1 - cos) u u^T``), configurations last."""
-    c, s = np.cos(angle), np.sin(angle)
-    u = axis
-    skew = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-    outer = np.outer(u, u)
-    return np.eye(3)[:, :, None] * c + skew[:, :, None] * s + outer[:, :, None] * (1.0 - c)

@@ -13,10 +13,9 @@ equals it once every real critical point is among them.
 
 Compiled with numba because the cascade is scalar, branchy work (a bracket, a Newton step and a
 stop test per root): written with numpy over a swarm's ``m x S x dof`` spans it ran at a few
-microseconds per array operation on a few thousand entries and took 6.6 ms per batch of 100
-paper-benchmark candidates; this loop takes about 1.1 ms and searches every span. Batched
-companion-matrix eigenvalues (``numpy.linalg.eigvals``) were slower still. numba is imported on
-the first call (:func:`hybridplan.trajectory.limits`'s functions), not with the package.
+microseconds per array operation on a few thousand entries, and the limit check of a batch of
+100 paper-benchmark candidates took 6.6 ms; with this loop it takes 1.7 ms, every span searched. Batched
+companion-matrix eigenvalues (``numpy.linalg.eigvals``) were slower still.
 """
 
 from __future__ import annotations

@@ -10,12 +10,10 @@ control-point hull (conservative: it forbids feasible fast trajectories).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .cascade import Ranges
+from .cascade import ROOT_SLOTS, ranges
 
 # A proven bound on the error of an extreme value, relative to the sum of the moduli of its
 # span polynomial's coefficients (in x, as evaluated): Horner's rounding on [0, 1] is at most
@@ -24,14 +22,6 @@ if TYPE_CHECKING:
 # stationary value by about d times that (5e-15); the scaling by the span length adds a few
 # roundings. Measured against exact rational arithmetic on the paper benchmark: at most 8.6e-16.
 VALUE_ERROR = 1e-13
-
-
-def _ranges(coeffs: np.ndarray, spans: np.ndarray, points: bool = False) -> Ranges:
-    """:func:`hybridplan.trajectory.cascade.ranges`, imported on the first call: numba takes
-    about 0.6 s to import, which a command that plans nothing need not pay."""
-    from .cascade import ranges
-
-    return ranges(coeffs, spans, VALUE_ERROR, points)
 
 
 @dataclass(frozen=True)
@@ -61,7 +51,7 @@ def extrema(coeffs: np.ndarray, spans: np.ndarray) -> Extrema:
     spans : (m, S)
         Span lengths in seconds.
     """
-    found = _ranges(coeffs, spans)
+    found = ranges(coeffs, spans, VALUE_ERROR)
     return Extrema(found.high, found.low)
 
 
@@ -92,7 +82,7 @@ def limit_check(
     The bands are position bounds, then ``-/+`` velocity, acceleration and jerk limits (these
     three symmetric).
     """
-    found = _ranges(coeffs, spans)
+    found = ranges(coeffs, spans, VALUE_ERROR)
     excess = np.maximum(found.high - upper, 0.0) + np.maximum(lower - found.low, 0.0)
     # (peak / limit) ** (1 / r) for derivative r = 1, 2, 3: the uniform time scale that brings
     # that peak to its limit (derivative r scales as c ** -r). The same of the proven bounds on
@@ -124,9 +114,7 @@ def critical_points(coeffs: np.ndarray) -> list[np.ndarray]:
         so some points repeat). The maximum modulus of derivative ``r`` on the span is its
         largest modulus at these points.
     """
-    from .cascade import ROOT_SLOTS
-
-    roots = _ranges(coeffs, np.ones(np.shape(coeffs)[:2]), points=True).points
+    roots = ranges(coeffs, np.ones(np.shape(coeffs)[:2]), VALUE_ERROR, points=True).points
     ends = np.zeros(roots.shape[:-1] + (2,))
     ends[..., 1] = 1.0
     return [np.concatenate([ends, roots[..., a:b]], axis=-1) for a, b in ROOT_SLOTS]
