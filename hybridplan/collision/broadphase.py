@@ -58,7 +58,7 @@ def _signed(
     (``A = k L`` boxes of ``L`` links against ``(L, 3)`` half extents)."""
     out = np.empty((rot.shape[0], points.shape[1]))
     rot, centre, half, points = (
-        np.ascontiguousarray(v, dtype=float) for v in (rot, centre, half, points)
+        np.require(v, float, ("C", "W")) for v in (rot, centre, half, points)
     )
     _signed_rows(rot, centre, half, points, out)
     return out

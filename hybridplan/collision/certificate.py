@@ -341,7 +341,7 @@ def link_motion(
     exceeds the configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
     out = np.empty(axis0.shape[:2])
     arms, coeffs, x0, x1, axis0, axis1 = _contiguous(arms, coeffs, x0, x1, axis0, axis1)
-    cand, span = (np.ascontiguousarray(v, dtype=np.int64) for v in (cand, span))
+    cand, span = (np.require(v, np.int64, ("C", "W")) for v in (cand, span))
     _link_motion(arms, coeffs, x0, x1, axis0, axis1, cand, span, _BERNSTEIN_4, out)
     return out
 
@@ -360,8 +360,9 @@ def _rate_integral(
 
 
 def _contiguous(*arrays: np.ndarray) -> list[np.ndarray]:
-    """C-contiguous float64 copies where needed: the compiled loops take one array type."""
-    return [np.ascontiguousarray(a, dtype=float) for a in arrays]
+    """C-contiguous, writeable float64 (copies where needed): numba compiles, and caches, one
+    signature per array type, and each takes seconds."""
+    return [np.require(a, float, ("C", "W")) for a in arrays]
 
 
 @njit(cache=True)

@@ -90,7 +90,7 @@ def _frames(
     """Joint and box frames of configurations ``Q (k, dof)``; with the lever arms ``arms (L,
     dof)``, the boxes' axis distances too (:func:`axis_distances`)."""
     chain = _Chain.of(robot, links)
-    Q = np.ascontiguousarray(Q, dtype=float)
+    Q = np.require(Q, float, ("C", "W"))
     k, dof, n_links = Q.shape[0], robot.dof, len(links)
     out = _Frames(
         np.empty((k, dof, 3, 3)),
@@ -110,7 +110,7 @@ def _frames(
         chain.box_rotation,
         chain.box_translation,
         chain.radius,
-        np.zeros((n_links, dof)) if arms is None else np.ascontiguousarray(arms, dtype=float),
+        np.zeros((n_links, dof)) if arms is None else np.require(arms, float, ("C", "W")),
         arms is not None,
         out.joint_rot,
         out.joint_origin,
@@ -145,24 +145,28 @@ def _chain_frames(
     the joint motions down the chain, then each box's placement on its joint frame, then each
     box's distance from the axes of the revolute joints that carry it."""
     dof, n_links = rotation.shape[0], carrier.shape[0]
-    R = np.empty((3, 3))
-    M = np.empty((3, 3))
-    p = np.empty(3)
+    eye, zero = np.eye(3), np.zeros(3)  # the base frame
     direction = np.empty(3)
     turn = np.empty((3, 3))
+    M = np.empty((3, 3))
     for i in range(Q.shape[0]):
-        R[:] = 0.0
-        R[0, 0] = R[1, 1] = R[2, 2] = 1.0
-        p[:] = 0.0
         for j in range(dof):
-            for a in range(3):  # p += R t, then R = R M (the placement)
-                p[a] += R[a, 0] * translation[j, 0] + R[a, 1] * translation[j, 1]
-                p[a] += R[a, 2] * translation[j, 2]
+            # The parent's frame times the joint's placement, written in place of the joint's.
+            Rp = eye if j == 0 else joint_rot[i, j - 1]
+            pp = zero if j == 0 else joint_origin[i, j - 1]
+            R, p = joint_rot[i, j], joint_origin[i, j]
             for a in range(3):
+                p[a] = pp[a] + (
+                    Rp[a, 0] * translation[j, 0]
+                    + Rp[a, 1] * translation[j, 1]
+                    + Rp[a, 2] * translation[j, 2]
+                )
                 for c in range(3):
-                    M[a, c] = R[a, 0] * rotation[j, 0, c] + R[a, 1] * rotation[j, 1, c]
-                    M[a, c] += R[a, 2] * rotation[j, 2, c]
-            R[:] = M
+                    R[a, c] = (
+                        Rp[a, 0] * rotation[j, 0, c]
+                        + Rp[a, 1] * rotation[j, 1, c]
+                        + Rp[a, 2] * rotation[j, 2, c]
+                    )
             q = Q[i, j]
             if kind[j] == _PRISMATIC:
                 for a in range(3):
@@ -196,9 +200,9 @@ def _chain_frames(
                 for a in range(3):
                     for c in range(3):
                         M[a, c] = R[a, 0] * turn[0, c] + R[a, 1] * turn[1, c] + R[a, 2] * turn[2, c]
-                R[:] = M
-            joint_rot[i, j] = R
-            joint_origin[i, j] = p
+                for a in range(3):
+                    for c in range(3):
+                        R[a, c] = M[a, c]
         for b in range(n_links):
             Rj, pj = joint_rot[i, carrier[b]], joint_origin[i, carrier[b]]
             for a in range(3):

@@ -14,8 +14,8 @@ equals it once every real critical point is among them.
 Compiled with numba because the cascade is scalar, branchy work (a bracket, a Newton step and a
 stop test per root): written with numpy over a swarm's ``m x S x dof`` spans it ran at a few
 microseconds per array operation on a few thousand entries, and the limit check of a batch of
-100 paper-benchmark candidates took 6.6 ms; with this loop it takes 1.7 ms, every span searched. Batched
-companion-matrix eigenvalues (``numpy.linalg.eigvals``) were slower still.
+100 paper-benchmark candidates took 6.6 ms; with this loop it takes 1.7 ms, every span searched.
+Batched companion-matrix eigenvalues (``numpy.linalg.eigvals``) were slower still.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ VALUE_TOL = 1e-15  # |f * step| relative to the largest |coefficient|
 ROOT_SLOTS = ((0, 4), (4, 7), (7, 9), (9, 10))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _horner(c: np.ndarray, degree: int, x: float) -> float:
     out = c[degree]
     for i in range(degree - 1, -1, -1):
@@ -91,7 +91,7 @@ def _in_unit(x: float) -> float:
     return x if 0.0 <= x <= 1.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _extremes(c: np.ndarray, degree: int, roots: np.ndarray, first: int, stop: int):
     """Max and min of ``c`` over the span ends and ``roots[first:stop]``."""
     hi = max(_horner(c, degree, 0.0), _horner(c, degree, 1.0))
@@ -117,7 +117,8 @@ def extreme_values(
     """Exact max and min of position, velocity, acceleration and jerk over all spans.
 
     ``coeffs (m, S, 6, dof)`` are the local Taylor coefficients in ``x``, ``spans (m, S)`` the span
-    lengths (s). Writes ``high`` and ``low`` ``(m, 4, dof)``: orders 0..3 in SI units, the
+    lengths (s). The outputs come filled with ``-inf``, ``inf`` and ``0`` and are widened over
+    the spans. Writes ``high`` and ``low`` ``(m, 4, dof)``: orders 0..3 in SI units, the
     ``r``-th time derivative being ``spans**-r`` times the ``x``-derivative. Writes ``bound``
     ``(m, 4, dof)``: the largest over spans of the peak modulus raised by its proven error,
     ``value_error`` times the sum of the moduli of its polynomial's coefficients
@@ -126,14 +127,10 @@ def extreme_values(
     joint's values NaN.
     """
     m, n_spans, _, dof = coeffs.shape
-    c = np.empty(6)
-    d1 = np.empty(5)  # velocity, acceleration, jerk in x
-    d2 = np.empty(4)
-    d3 = np.empty(3)
+    # Row r: the coefficients in x of derivative r (position, velocity, acceleration, jerk).
+    polys = np.zeros((4, 6))
+    c, d1, d2, d3 = polys[0], polys[1], polys[2], polys[3]
     roots = np.empty(10)
-    high[:] = -np.inf
-    low[:] = np.inf
-    bound[:] = 0.0
     for i in range(m):
         for s in range(n_spans):
             inv_h = 1.0 / spans[i, s]
@@ -185,7 +182,8 @@ def extreme_values(
                     for r in range(10):
                         points[i, s, j, r] = roots[r]
                 scale = 1.0
-                for order, poly in enumerate((c, d1, d2, d3)):
+                for order in range(4):
+                    poly = polys[order]
                     first, stop = ROOT_SLOTS[order]
                     hi, lo = _extremes(poly, 5 - order, roots, first, stop)
                     hi *= scale
@@ -221,11 +219,11 @@ def ranges(
     """:func:`extreme_values` of ``coeffs (m, S, 6, dof)`` and ``spans (m, S)``, with its outputs
     allocated; the roots too when ``points``. ``value_error`` is an argument, not a global the
     compiled loop would freeze in its cache."""
-    # C-contiguous float64 throughout, so that numba compiles (and caches) one signature.
-    coeffs = np.ascontiguousarray(coeffs, dtype=float)
-    spans = np.ascontiguousarray(spans, dtype=float)
+    # C-contiguous, writeable float64 (copies where needed): numba compiles, and caches, one
+    # signature per array type, and each takes seconds.
+    coeffs, spans = (np.require(v, float, ("C", "W")) for v in (coeffs, spans))
     m, n_spans, _, dof = coeffs.shape
-    high, low, bound = (np.empty((m, 4, dof)) for _ in range(3))
+    high, low, bound = (np.full((m, 4, dof), v) for v in (-np.inf, np.inf, 0.0))
     roots = np.empty((m, n_spans, dof, 10) if points else (0, 0, 0, 10))
     extreme_values(coeffs, spans, high, low, bound, roots, points, value_error)
     return Ranges(high, low, bound, roots)
