@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
+from .._compiled import kernel_array
 from ..robot import LinkBox
 from .shapes import Box, Capsule, ConvexObstacle, Cylinder, Sphere
 
@@ -57,9 +58,7 @@ def _signed(
     ``(A, N)``. The cycling rows broadcast: ``H`` and ``P`` are 1, ``A`` or a divisor of ``A``
     (``A = k L`` boxes of ``L`` links against ``(L, 3)`` half extents)."""
     out = np.empty((rot.shape[0], points.shape[1]))
-    rot, centre, half, points = (
-        np.require(v, float, ("C", "W")) for v in (rot, centre, half, points)
-    )
+    rot, centre, half, points = (kernel_array(v) for v in (rot, centre, half, points))
     _signed_rows(rot, centre, half, points, out)
     return out
 

@@ -26,6 +26,7 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
+from .._compiled import kernel_array
 from ..errors import InvalidInput
 from ..trajectory.polynomial import bernstein_matrix, derivative_coeffs
 
@@ -340,8 +341,8 @@ def link_motion(
     most the box's travel relative to joint ``j``'s frame, ``sum_{k>j} V_k R_lk``, and never
     exceeds the configuration-free lever arm ``R_lj`` (``arms (L, dof)``)."""
     out = np.empty(axis0.shape[:2])
-    arms, coeffs, x0, x1, axis0, axis1 = _contiguous(arms, coeffs, x0, x1, axis0, axis1)
-    cand, span = (np.require(v, np.int64, ("C", "W")) for v in (cand, span))
+    arms, coeffs, x0, x1, axis0, axis1 = map(kernel_array, (arms, coeffs, x0, x1, axis0, axis1))
+    cand, span = (kernel_array(v, np.int64) for v in (cand, span))
     _link_motion(arms, coeffs, x0, x1, axis0, axis1, cand, span, _BERNSTEIN_4, out)
     return out
 
@@ -352,17 +353,11 @@ def _rate_integral(
     """``(p, dof)`` bound on ``int_0^1 |dq_j/du| du`` (how far joint ``j`` travels, back and
     forth) between ``x0`` and ``x1`` of a span, ``u`` in ``[0, 1]`` on that sub-interval
     (:func:`_travel`, one interval at a time)."""
-    coeffs, x0, x1 = _contiguous(coeffs, x0, x1)
+    coeffs, x0, x1 = map(kernel_array, (coeffs, x0, x1))
     out = np.empty((x0.size, coeffs.shape[-1]))
     for i in range(x0.size):
         _travel(coeffs[cand[i], span[i]], x0[i], x1[i], _BERNSTEIN_4, out[i])
     return out
-
-
-def _contiguous(*arrays: np.ndarray) -> list[np.ndarray]:
-    """C-contiguous, writeable float64 (copies where needed): numba compiles, and caches, one
-    signature per array type, and each takes seconds."""
-    return [np.require(a, float, ("C", "W")) for a in arrays]
 
 
 @njit(cache=True)

@@ -10,12 +10,14 @@ took a pass per entry and a fifth of a swarm run with obstacles.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from .._compiled import kernel_array
 from ..robot import LinkBox, Robot
 
 
@@ -49,7 +51,11 @@ class _Chain:
     radius: np.ndarray  # (L,): the boxes' bounding radii
 
     @staticmethod
-    def of(robot: Robot, links: Sequence[LinkBox]) -> _Chain:
+    @functools.lru_cache(maxsize=16)
+    def of(robot: Robot, links: tuple[LinkBox, ...]) -> _Chain:
+        """The arrays of ``robot`` and ``links``, kept for the last few pairs (both hash by
+        identity, and the cache holds them): the refinement asks for frames thousands of times
+        and gathering the placements from Pinocchio cost as much as the loop."""
         placements = [robot.model.jointPlacements[j + 1] for j in range(robot.dof)]
         kinds = [
             _PRISMATIC if j.kind == "P" else _ALIGNED if j.aligned is not None else _UNALIGNED
@@ -89,8 +95,8 @@ def _frames(
 ) -> _Frames:
     """Joint and box frames of configurations ``Q (k, dof)``; with the lever arms ``arms (L,
     dof)``, the boxes' axis distances too (:func:`axis_distances`)."""
-    chain = _Chain.of(robot, links)
-    Q = np.require(Q, float, ("C", "W"))
+    chain = _Chain.of(robot, tuple(links))
+    Q = kernel_array(Q)
     k, dof, n_links = Q.shape[0], robot.dof, len(links)
     out = _Frames(
         np.empty((k, dof, 3, 3)),
@@ -110,7 +116,7 @@ def _frames(
         chain.box_rotation,
         chain.box_translation,
         chain.radius,
-        np.zeros((n_links, dof)) if arms is None else np.require(arms, float, ("C", "W")),
+        np.zeros((n_links, dof)) if arms is None else kernel_array(arms),
         arms is not None,
         out.joint_rot,
         out.joint_origin,

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .._compiled import kernel_array
+
 MAX_NEWTON_STEPS = 40
 STEP_TOL = 1e-12  # in x: a simple stationary point is then found to ~1e-24 in value
 VALUE_TOL = 1e-15  # |f * step| relative to the largest |coefficient|
@@ -219,9 +221,7 @@ def ranges(
     """:func:`extreme_values` of ``coeffs (m, S, 6, dof)`` and ``spans (m, S)``, with its outputs
     allocated; the roots too when ``points``. ``value_error`` is an argument, not a global the
     compiled loop would freeze in its cache."""
-    # C-contiguous, writeable float64 (copies where needed): numba compiles, and caches, one
-    # signature per array type, and each takes seconds.
-    coeffs, spans = (np.require(v, float, ("C", "W")) for v in (coeffs, spans))
+    coeffs, spans = (kernel_array(v) for v in (coeffs, spans))
     m, n_spans, _, dof = coeffs.shape
     high, low, bound = (np.full((m, 4, dof), v) for v in (-np.inf, np.inf, 0.0))
     roots = np.empty((m, n_spans, dof, 10) if points else (0, 0, 0, 10))
