@@ -85,6 +85,43 @@ def _signed_rows(
             out[a, n] = np.sqrt(outside) + min(inside, 0.0)  # minus the depth when inside
 
 
+@njit(cache=True)
+def _separating_rows(
+    rot: np.ndarray,
+    centre: np.ndarray,
+    link: np.ndarray,
+    box: np.ndarray,
+    box_rot: np.ndarray,
+    box_centre: np.ndarray,
+    link_half: np.ndarray,
+    box_half: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:meth:`PairBounds._separating_gap` into ``out``, one pair at a time (compiled: over
+    numpy arrays of pairs its 3 x 3 products were some eighty passes)."""
+    M = np.empty((3, 3))  # M[i, j]: obstacle axis i against link axis j
+    off = np.empty(3)  # the centres' offset along obstacle axis i
+    for n in range(rot.shape[0]):
+        ob, hl, hb = box_rot[box[n]], link_half[link[n]], box_half[box[n]]
+        for i in range(3):
+            off[i] = 0.0
+            for a in range(3):
+                off[i] += ob[a, i] * (centre[n, a] - box_centre[box[n], a])
+            for j in range(3):
+                M[i, j] = (
+                    ob[0, i] * rot[n, 0, j] + ob[1, i] * rot[n, 1, j] + ob[2, i] * rot[n, 2, j]
+                )
+        gap = -np.inf
+        for i in range(3):  # along obstacle axis i: the link's half-width is sum_j |M_ij| h_j
+            width = abs(M[i, 0]) * hl[0] + abs(M[i, 1]) * hl[1] + abs(M[i, 2]) * hl[2]
+            gap = max(gap, abs(off[i]) - hb[i] - width)
+        for j in range(3):  # along link axis j
+            width = abs(M[0, j]) * hb[0] + abs(M[1, j]) * hb[1] + abs(M[2, j]) * hb[2]
+            along = abs(M[0, j] * off[0] + M[1, j] * off[1] + M[2, j] * off[2])
+            gap = max(gap, along - hl[j] - width)
+        out[n] = gap if gap > 0.0 else -np.inf
+
+
 class PairBounds:
     """Lower and upper bounds on the signed distance of every pair, for link boxes ``links``,
     convex obstacle parts ``parts`` and the self-collision pairs ``self_pairs`` (index pairs
@@ -192,24 +229,19 @@ class PairBounds:
         The bound from the obstacle's bounding sphere ignores the box's shape (1.6 cm short of
         GJK's distance in the median for the pairs within 10 cm on scene (c)); along a face
         normal the gap is exact wherever the closest points lie on that face."""
-        # Written out per axis pair over (n,) arrays: einsum over the 3 x 3 axes was slower.
-        ob = self.box_rot[box]  # (n, 3, 3)
-        rel = centre - self.box_centre[box]  # (n, 3), world
-        hl, hb = self.link_half[link], self.box_half[box]  # (n, 3) each
-        # M[i][j]: obstacle axis i against link axis j; off[i]: the centres' offset along i.
-        M = [
-            [sum(ob[:, a, i] * rot[:, a, j] for a in range(3)) for j in range(3)] for i in range(3)
-        ]
-        off = [sum(ob[:, a, i] * rel[:, a] for a in range(3)) for i in range(3)]
-        gap = np.full(rel.shape[0], -np.inf)
-        for i in range(3):  # along obstacle axis i: the link's half-width is sum_j |M_ij| h_j
-            width = sum(np.abs(M[i][j]) * hl[:, j] for j in range(3))
-            gap = np.maximum(gap, np.abs(off[i]) - hb[:, i] - width)
-        for j in range(3):  # along link axis j
-            width = sum(np.abs(M[i][j]) * hb[:, i] for i in range(3))
-            along = np.abs(sum(M[i][j] * off[i] for i in range(3)))
-            gap = np.maximum(gap, along - hl[:, j] - width)
-        return np.where(gap > 0.0, gap, -np.inf)
+        out = np.empty(rot.shape[0])
+        _separating_rows(
+            kernel_array(rot),
+            kernel_array(centre),
+            kernel_array(link, np.int64),
+            kernel_array(box, np.int64),
+            self.box_rot,
+            self.box_centre,
+            self.link_half,
+            self.box_half,
+            out,
+        )
+        return out
 
     def _link_signed(
         self, rot: np.ndarray, centre: np.ndarray, i: int, points: np.ndarray

@@ -426,11 +426,30 @@ def _link_motion(
 def positions(coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Joint positions ``(p, dof)`` of trajectories ``cand`` on spans ``span`` at local
     coordinates ``x`` in ``[0, 1]`` (all ``(p,)``)."""
-    c = coeffs[cand, span]  # (p, 6, dof)
-    q = c[:, 5]
-    for r in range(4, -1, -1):
-        q = q * x[:, None] + c[:, r]
-    return q
+    out = np.empty((np.shape(x)[0], np.shape(coeffs)[-1]))
+    _positions(
+        kernel_array(coeffs),
+        kernel_array(cand, np.int64),
+        kernel_array(span, np.int64),
+        kernel_array(x),
+        out,
+    )
+    return out
+
+
+@njit(cache=True)
+def _positions(
+    coeffs: np.ndarray, cand: np.ndarray, span: np.ndarray, x: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`positions` into ``out`` by Horner's rule, compiled: gathering each point's
+    ``(6, dof)`` coefficients into a numpy array cost more than evaluating them."""
+    for i in range(x.size):
+        c = coeffs[cand[i], span[i]]
+        for j in range(c.shape[1]):
+            q = c[5, j]
+            for r in range(4, -1, -1):
+                q = q * x[i] + c[r, j]
+            out[i, j] = q
 
 
 def _sample(
