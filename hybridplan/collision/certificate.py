@@ -352,7 +352,8 @@ def _rate_integral(
 ) -> np.ndarray:
     """``(p, dof)`` bound on ``int_0^1 |dq_j/du| du`` (how far joint ``j`` travels, back and
     forth) between ``x0`` and ``x1`` of a span, ``u`` in ``[0, 1]`` on that sub-interval
-    (:func:`_travel`, one interval at a time)."""
+    (:func:`_travel`, one interval at a time; :func:`link_motion` runs the same inside its
+    compiled loop)."""
     coeffs, x0, x1 = map(kernel_array, (coeffs, x0, x1))
     out = np.empty((x0.size, coeffs.shape[-1]))
     for i in range(x0.size):
@@ -370,8 +371,9 @@ def _travel(c: np.ndarray, x0: float, x1: float, bernstein: np.ndarray, out: np.
     mean of ``|b_i|`` bounds the integral. It never exceeds the hull ``max |b_i|`` (a bound on
     the rate), and equals the exact travel ``|q_j(x1) - q_j(x0)|`` wherever the ``b_i`` share a
     sign: on coarse intervals, where the rate varies most, it is the much tighter of the two.
-    Compiled (numba), as the other per-interval loops of the certificate: over numpy arrays of
-    five coefficients its twenty operations cost more than the arithmetic."""
+    Compiled (numba), as the other per-interval loops of the certificate: as twenty numpy
+    operations over all intervals it and the lever arms of :func:`link_motion` took 0.75 s of a
+    scene (c) swarm run, compiled 0.16 s."""
     width = x1 - x0
     a = np.empty(5)
     for j in range(c.shape[1]):

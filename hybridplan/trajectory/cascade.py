@@ -30,13 +30,15 @@ from .._compiled import kernel_array
 MAX_NEWTON_STEPS = 40
 STEP_TOL = 1e-12  # in x: a simple stationary point is then found to ~1e-24 in value
 VALUE_TOL = 1e-15  # |f * step| relative to the largest |coefficient|
-# The roots written per span: velocity's 4 (roots of the acceleration cascade's pieces), then
-# the acceleration's 3, the jerk's 2 and the snap's 1 (:func:`span_values`'s ``points``).
+# The roots written per span (:func:`extreme_values`'s ``points``), by the derivative whose
+# extremes they locate: the position's 4 (roots of the velocity), the velocity's 3 (of the
+# acceleration), the acceleration's 2 (of the jerk) and the jerk's 1 (of the snap).
 ROOT_SLOTS = ((0, 4), (4, 7), (7, 9), (9, 10))
 
 
 @njit(cache=True)
 def _horner(c: np.ndarray, degree: int, x: float) -> float:
+    """``sum_r c[r] x**r`` for ``r <= degree``."""
     out = c[degree]
     for i in range(degree - 1, -1, -1):
         out = out * x + c[i]
@@ -96,8 +98,8 @@ def _in_unit(x: float) -> float:
 @njit(cache=True)
 def _extremes(c: np.ndarray, degree: int, roots: np.ndarray, first: int, stop: int):
     """Max and min of ``c`` over the span ends and ``roots[first:stop]``."""
-    hi = max(_horner(c, degree, 0.0), _horner(c, degree, 1.0))
-    lo = min(_horner(c, degree, 0.0), _horner(c, degree, 1.0))
+    at_0, at_1 = _horner(c, degree, 0.0), _horner(c, degree, 1.0)
+    hi, lo = max(at_0, at_1), min(at_0, at_1)
     for r in range(first, stop):
         v = _horner(c, degree, roots[r])
         hi = max(hi, v)
