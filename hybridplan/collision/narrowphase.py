@@ -97,13 +97,15 @@ class NarrowPhase:
         # distances(): one list lookup per call instead of three double ones.
         self._by_pair = [
             (
-                self._pairs[b][o],
+                pairs[o],
                 self._obs_tf[o],
-                self._requests[b][o],
-                None if self._round_pairs[b] is None else self._round_pairs[b][o],
-                self._round_requests[b][o],
+                requests[o],
+                None if rounded is None else rounded[o],
+                more[o],
             )
-            for b in range(self.n_links)
+            for pairs, requests, rounded, more in zip(
+                self._pairs, self._requests, self._round_pairs, self._round_requests
+            )
             for o in range(self.n_parts)
         ]
 
