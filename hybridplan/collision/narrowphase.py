@@ -85,29 +85,26 @@ class NarrowPhase:
             None if rg is None else [coal.ComputeDistance(rg, og) for og in self._obs_geoms]
             for rg in self._round_geoms
         ]
-        # One request per pair (and per rounded part), seeded with its last GJK result.
-        self._requests = [[_warm_request() for _ in parts] for _ in links]
-        self._round_requests = [[_warm_request() for _ in parts] for _ in links]
+        # Per link-obstacle pair index (link * parts + part), for the loop of distances(), one
+        # list lookup per call: the pair's functor, the obstacle's transform, the pair's own
+        # request (seeded with its last GJK result), and the functor and request of the link's
+        # rounded part (None without one).
+        self._by_pair = [
+            (
+                pairs[o],
+                self._obs_tf[o],
+                _warm_request(),
+                None if rounded is None else rounded[o],
+                _warm_request(),
+            )
+            for pairs, rounded in zip(self._pairs, self._round_pairs)
+            for o in range(self.n_parts)
+        ]
         self._self_compute = [
             coal.ComputeDistance(self._link_geoms[a], self._link_geoms[b])
             for a, b in self.self_pairs
         ]
         self._self_requests = [_warm_request() for _ in self.self_pairs]
-        # The same per link-obstacle pair index (link * parts + part), for the loop of
-        # distances(): one list lookup per call instead of three double ones.
-        self._by_pair = [
-            (
-                pairs[o],
-                self._obs_tf[o],
-                requests[o],
-                None if rounded is None else rounded[o],
-                more[o],
-            )
-            for pairs, requests, rounded, more in zip(
-                self._pairs, self._requests, self._round_pairs, self._round_requests
-            )
-            for o in range(self.n_parts)
-        ]
 
     def distances(
         self,
