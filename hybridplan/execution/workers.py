@@ -30,6 +30,7 @@ import numpy as np
 
 from ..config import RefineConfig
 from ..errors import InvalidInput
+from ..optimize.pareto import Rivals
 from ..optimize.problem import Evaluation, TrajectoryProblem
 from ..optimize.refine import Job, Refinement, Refiner, run_job
 
@@ -156,8 +157,8 @@ class _ProblemHandle:
         return _cached(self.token, key, lambda: Refiner(self.problem(), config))
 
 
-def _evaluate_rows(handle: _ProblemHandle, X: np.ndarray) -> Evaluation:
-    return handle.problem().evaluate(X)
+def _evaluate_rows(handle: _ProblemHandle, X: np.ndarray, rivals: Rivals | None) -> Evaluation:
+    return handle.problem().evaluate(X, rivals)
 
 
 def _run_job(handle: _ProblemHandle, config: RefineConfig, job: Job) -> Refinement:
@@ -174,11 +175,15 @@ class Workers:
         self.workers = int(workers)
         self._handle = _ProblemHandle(problem)
 
-    def evaluate(self, X: object) -> Evaluation:
+    def evaluate(self, X: object, rivals: Rivals | None = None) -> Evaluation:
         X = np.asarray(X, dtype=float)
         pieces = max(1, min(self.workers, X.shape[0] if X.ndim else 1))
-        chunks = np.array_split(X, pieces) if X.ndim == 2 else [X]
-        futures = [self.executor.submit(_evaluate_rows, self._handle, c) for c in chunks]
+        if X.ndim != 2:
+            chunks = [(X, rivals)]
+        else:
+            rows = np.array_split(np.arange(X.shape[0]), pieces)
+            chunks = [(X[r], None if rivals is None else rivals.take(r)) for r in rows]
+        futures = [self.executor.submit(_evaluate_rows, self._handle, *c) for c in chunks]
         return Evaluation.concatenate([f.result() for f in futures])
 
     def run_jobs(

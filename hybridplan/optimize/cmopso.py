@@ -21,6 +21,7 @@ import numpy as np
 
 from ..config import SwarmConfig
 from .pareto import (
+    Rivals,
     dominance_matrix,
     dominates_pairwise,
     hypervolume_2d,
@@ -29,7 +30,9 @@ from .pareto import (
 )
 from .problem import Evaluation
 
-EvaluateFn = Callable[[np.ndarray], Evaluation]
+# Candidates (m, n) to their evaluation; the rivals they compete with (None for the first
+# swarm) let an evaluation skip work whose outcome cannot change the swarm's decisions.
+EvaluateFn = Callable[[np.ndarray, Rivals | None], Evaluation]
 # Extra candidates derived from an evaluated swarm, offered to the repository only: (X, F, CV).
 OfferFn = Callable[[np.ndarray, Evaluation], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -258,6 +261,10 @@ def run(
 ) -> Archive:
     """Run CMOPSO on ``evaluate`` over the box ``[lower, upper]`` ``(n,)``.
 
+    ``evaluate(X, rivals)`` gets, from the second swarm on, what its candidates compete with
+    (:class:`.pareto.Rivals`: the personal bests and the repository); it may use them only to
+    skip work whose outcome cannot change the swarm's decisions
+    (:meth:`hybridplan.optimize.problem.TrajectoryProblem.evaluate`).
     ``reference_point`` ``(2,)`` is that of the hypervolume history and of the repository's
     trimming (:attr:`SwarmConfig.trim`). ``offer``, when given,
     derives extra candidates from each evaluated swarm (for the trajectory problem: the
@@ -276,7 +283,7 @@ def run(
     n = lower.shape[0]
     pos = lower + rng.random((config.size, n)) * (upper - lower)
     vel = np.zeros_like(pos)
-    ev = evaluate(pos)
+    ev = evaluate(pos, None)
     pbest, pbest_f, pbest_cv = pos.copy(), ev.objectives.copy(), ev.violation.copy()
     all_x, all_f, all_cv = candidates(pos, ev)
     keep = archive_update(all_x, all_f, all_cv, config, rng, reference_point)
@@ -306,7 +313,7 @@ def run(
         pos, vel = keep_in_bounds(pos + vel, vel, lower, upper)
         pm = mutation_probability(it, config.iterations, config.mutation_rate)
         pos = mutate(pos, lower, upper, pm, rng)
-        ev = evaluate(pos)
+        ev = evaluate(pos, Rivals(pbest_f, pbest_cv, rep_f, rep_cv))
         count += config.size
         moved = update_personal_best(pbest_f, pbest_cv, ev.objectives, ev.violation, rng)
         pbest[moved], pbest_f[moved], pbest_cv[moved] = (

@@ -200,6 +200,49 @@ def dominates(f_a: object, cv_a: object, f_b: object, cv_b: object) -> bool:
     return bool(D[0, 1])
 
 
+@dataclass(frozen=True)
+class Rivals:
+    """What a batch of ``m`` new swarm candidates competes with (Definition 2): each one's
+    particle's personal best, ``personal_F (m, k)`` and ``personal_CV (m,)``, for that place, and
+    the repository's members, ``repository_F (r, k)`` and ``repository_CV (r,)``, for a place
+    among them.
+
+    Constrained dominance is monotone in the dominated member's violation: a member that
+    dominates ``b`` at violation ``v`` dominates it at any larger one (``cv_a < v`` stays true, and
+    a feasible ``a`` dominates every infeasible ``b``). So a candidate of which only a lower bound
+    ``floor`` on the violation is known is beaten *whatever* its violation when a rival dominates
+    it at ``floor`` (:meth:`beaten`), and whatever the violation turns out to be, the swarm
+    decides the same: its personal best stays and it does not enter the repository (anything it
+    would dominate there, the rival dominates too)."""
+
+    personal_F: np.ndarray
+    personal_CV: np.ndarray
+    repository_F: np.ndarray
+    repository_CV: np.ndarray
+
+    def take(self, index: np.ndarray | slice) -> Rivals:
+        """The rivals of the candidates ``index`` (the repository is everyone's)."""
+        return Rivals(
+            self.personal_F[index], self.personal_CV[index], self.repository_F, self.repository_CV
+        )
+
+    def beaten(self, F: np.ndarray, floor: np.ndarray) -> np.ndarray:
+        """``(m,)``: whether each candidate (objectives ``F (m, k)``, violation at least ``floor
+        (m,)``) is dominated by its personal best and by a repository member whatever its
+        violation."""
+        return _dominance(self.personal_F, self.personal_CV, F, floor) & self.repository_beats(
+            F, floor
+        )
+
+    def repository_beats(self, F: np.ndarray, floor: np.ndarray) -> np.ndarray:
+        """``(m,)``: whether a repository member dominates each candidate ``F (m, k)`` whatever
+        its violation above ``floor (m,)``."""
+        beats = _dominance(
+            self.repository_F[:, None, :], self.repository_CV[:, None], F[None], floor[None]
+        )
+        return beats.any(axis=0)
+
+
 def nondominated_mask(F: object, CV: object) -> np.ndarray:
     """Members not dominated by any other member.
 

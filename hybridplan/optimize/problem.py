@@ -14,6 +14,7 @@ from ..config import BoundaryConditions, Limits, VirtualPoints, check_interval_b
 from ..errors import InvalidInput
 from ..trajectory.limits import Extrema, extrema, limit_check
 from ..trajectory.spline import Construction, ViaPointSpline, build_batch, n_intervals
+from .pareto import Rivals
 
 # Length scale of the collision penalty: 1 for touching the margin, +1 per 10 cm beyond it.
 _COLLISION_SCALE = 0.1
@@ -21,6 +22,12 @@ _COLLISION_SCALE = 0.1
 # ordinary candidate (1e-13 to 1e-12 on the paper benchmark), far below anything a user could
 # notice.
 TIME_SCALE_MARGIN = 1e-9
+
+
+def time_scale_margin(error: np.ndarray) -> np.ndarray:
+    """The relative margin on a time scale with the proven relative error ``error``: 1e-9, or
+    twice the error where that is larger (:attr:`Evaluation.time_scale_margin`)."""
+    return np.maximum(TIME_SCALE_MARGIN, 2.0 * error)
 
 
 def collision_term(clearance: np.ndarray, margin: float) -> np.ndarray:
@@ -40,7 +47,8 @@ class Evaluation:
     violation : (m,)
         ``cv`` of eq. (2) with fixed scales: the sum over joints and derivative orders of the
         excess over the limit divided by the half-width of the allowed band (the limit itself for
-        velocity, acceleration and jerk). ``0`` means feasible.
+        velocity, acceleration and jerk), plus :attr:`collision`. ``0`` means feasible. Where
+        :attr:`certified` is False, the limits' part alone (positive): a lower bound.
     excess : (m, 4, dof)
         The scaled excess per derivative order (position, velocity, acceleration, jerk) and joint.
     time_scale : (m,)
@@ -56,6 +64,11 @@ class Evaluation:
     collision : (m,)
         The collision term ``lambda(d)`` of eq. (2) included in ``violation``: 0 when the
         certified clearance exceeds the margin, else ``1 + (margin - clearance) / 0.1 m``.
+    certified : (m,) bool
+        Whether the clearance was certified. A swarm's candidate that leaves its limits and,
+        with its time-scaled copy, loses to its rivals whatever its clearance
+        (:meth:`TrajectoryProblem.evaluate` with ``rivals``) is not: its ``clearance`` and
+        ``collision`` are NaN.
     """
 
     objectives: np.ndarray
@@ -65,6 +78,7 @@ class Evaluation:
     time_scale_error: np.ndarray
     clearance: np.ndarray
     collision: np.ndarray
+    certified: np.ndarray
 
     @property
     def feasible(self) -> np.ndarray:
@@ -75,7 +89,7 @@ class Evaluation:
         """``(m,)``: the relative margin on :attr:`time_scale` that keeps a candidate so scaled
         inside its limits despite rounding: ``1e-9``, or twice the proven error of the time
         scale where that is larger."""
-        return np.maximum(TIME_SCALE_MARGIN, 2.0 * self.time_scale_error)
+        return time_scale_margin(self.time_scale_error)
 
     @property
     def safe_time_scale(self) -> np.ndarray:
@@ -258,15 +272,35 @@ class TrajectoryProblem:
         X = self.check_candidates(X)
         return build_batch(X, self.via, self.boundary_array, self.virtual_points)
 
-    def evaluate(self, X: object) -> Evaluation:
-        """Objectives and exact constraint violation of candidates ``X`` ``(m, n_var)``."""
-        built = self.build(X)
+    def evaluate(self, X: object, rivals: Rivals | None = None) -> Evaluation:
+        """Objectives and exact constraint violation of candidates ``X`` ``(m, n_var)``.
+
+        With ``rivals`` (a swarm's, :class:`.pareto.Rivals`), a candidate that leaves its limits
+        and loses to them whatever its clearance, as its time-scaled copy does, is not certified
+        (:attr:`Evaluation.certified`): the swarm decides the same for any clearance it could
+        have, and its feasible share counts it infeasible either way. On scene (c) of the paper
+        a fifth of the swarm's candidates, a quarter of its certificate time."""
+        X = self.check_candidates(X)
+        built = build_batch(X, self.via, self.boundary_array, self.virtual_points)
         check = limit_check(built.coeffs, built.intervals, self.band_lower, self.band_upper)
         excess = check.excess / self.band_scale
         objectives = np.stack([built.duration, built.jerk_objective], axis=1)
-        clearance = self._clearance(built.coeffs, built.intervals, stop_above=self.margin)
+        floor = excess.sum(axis=(1, 2))
+        m = objectives.shape[0]
+        certify = np.ones(m, bool)
+        if rivals is not None and self.collision is not None:
+            scale = check.time_scale * (1.0 + time_scale_margin(check.time_scale_error))
+            _, copy_F, copied = self._copies(X, objectives, scale)
+            copy_beaten = np.ones(m, bool)
+            copy_beaten[copied] = rivals.repository_beats(copy_F, np.zeros(copy_F.shape[0]))
+            certify = ~((floor > 0) & copy_beaten & rivals.beaten(objectives, floor))
+        clearance = np.full(m, np.nan)
+        if np.any(certify):
+            clearance[certify] = self._clearance(
+                built.coeffs[certify], built.intervals[certify], stop_above=self.margin
+            )
         collision = collision_term(clearance, self.margin)
-        violation = excess.sum(axis=(1, 2)) + collision
+        violation = floor + np.where(certify, collision, 0.0)
         return Evaluation(
             objectives,
             violation,
@@ -275,6 +309,7 @@ class TrajectoryProblem:
             check.time_scale_error,
             clearance,
             collision,
+            certify,
         )
 
     def _clearance(self, coeffs: np.ndarray, spans: np.ndarray, stop_above: float) -> np.ndarray:
@@ -297,15 +332,25 @@ class TrajectoryProblem:
         objectives follow from the scaling law (``S1 -> c S1``, ``S2 -> c**-3 S2``), so they
         cost no evaluation. The margin of :attr:`Evaluation.safe_time_scale` keeps them inside
         the limits despite rounding. Copies outside the interval bounds, or of candidates that
-        leave the position limits, are dropped. Time scaling leaves the geometric path
-        unchanged, so a copy keeps its original's clearance and collision term. Returns
-        ``(X, F, CV)``.
+        leave the position limits, are dropped, and so are those of candidates not
+        :attr:`~Evaluation.certified` (they lose to the rivals whatever their clearance). Time
+        scaling leaves the geometric path unchanged, so a copy keeps its original's clearance
+        and collision term. Returns ``(X, F, CV)``.
         """
-        c = evaluation.safe_time_scale
-        scaled = X * c[:, None]
-        ok = np.isfinite(c) & np.all((scaled >= self.lower) & (scaled <= self.upper), axis=1)
-        factors = np.stack([c[ok], c[ok] ** -3.0], axis=1)
-        return scaled[ok], evaluation.objectives[ok] * factors, evaluation.collision[ok]
+        scaled, F, ok = self._copies(X, evaluation.objectives, evaluation.safe_time_scale)
+        kept = evaluation.certified[ok]
+        return scaled[kept], F[kept], evaluation.collision[ok][kept]
+
+    def _copies(
+        self, X: np.ndarray, F: np.ndarray, scale: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The time-scaled copies of candidates ``X`` (objectives ``F``) by ``scale`` ``(m,)``
+        that stay inside the interval bounds: their intervals and objectives, and the mask of
+        the candidates they come from."""
+        scaled = X * scale[:, None]
+        ok = np.isfinite(scale) & np.all((scaled >= self.lower) & (scaled <= self.upper), axis=1)
+        factors = np.stack([scale[ok], scale[ok] ** -3.0], axis=1)
+        return scaled[ok], F[ok] * factors, ok
 
     def extrema(self, X: object) -> Extrema:
         """Exact extrema ``(m, 4, dof)`` of position, velocity, acceleration and jerk."""

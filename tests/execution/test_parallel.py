@@ -94,7 +94,8 @@ class RecordingThreadPool(ThreadPoolExecutor):
         self.rows: list[int] = []
 
     def submit(self, fn, /, *args, **kwargs):
-        self.rows.append(args[-1].shape[0] if args and hasattr(args[-1], "shape") else -1)
+        arrays = [a for a in args if isinstance(a, np.ndarray)]
+        self.rows.append(arrays[0].shape[0] if arrays else -1)
         return super().submit(fn, *args, **kwargs)
 
 

@@ -15,7 +15,7 @@ from hybridplan.optimize.pareto import dominance_matrix, hypervolume_2d
 from hybridplan.optimize.problem import Evaluation
 
 
-def constr(X: np.ndarray) -> Evaluation:
+def constr(X: np.ndarray, rivals=None) -> Evaluation:
     """Deb's CONSTR problem: f1 = x1, f2 = (1 + x2) / x1, x2 + 9 x1 >= 6, -x2 + 9 x1 >= 1.
 
     Known front: f2 = (7 - 9 f1) / f1 for f1 in [7/18, 2/3] (on g1 with x2 = 6 - 9 x1) and
@@ -26,7 +26,7 @@ def constr(X: np.ndarray) -> Evaluation:
     g = np.stack([np.maximum(6.0 - x2 - 9.0 * x1, 0.0), np.maximum(1.0 + x2 - 9.0 * x1, 0.0)], 1)
     none = np.zeros(X.shape[0])
     nan = np.full(X.shape[0], np.nan)
-    return Evaluation(F, g.sum(axis=1), g[:, None, :], nan, nan, none, none)
+    return Evaluation(F, g.sum(axis=1), g[:, None, :], nan, nan, none, none, none == 0)
 
 
 def constr_front(f1: np.ndarray) -> np.ndarray:
@@ -134,7 +134,7 @@ def test_full_feasible_repository_sheds_its_least_hypervolume_contributions():
 
 
 def test_swarm_on_an_infeasible_problem_returns_least_violating():
-    def never(X):
+    def never(X, rivals=None):
         ev = constr(X)
         return Evaluation(
             ev.objectives,
@@ -144,6 +144,7 @@ def test_swarm_on_an_infeasible_problem_returns_least_violating():
             ev.time_scale_error,
             ev.clearance,
             ev.collision,
+            ev.certified,
         )
 
     archive = cmopso.run(
@@ -260,7 +261,7 @@ def test_trim_removes_from_a_cell_with_probability_exp_pressure_members():
 
 
 def test_swarm_with_nothing_feasible_gives_up_at_its_share_of_the_iterations():
-    def never(X):
+    def never(X, rivals=None):
         ev = constr(X)
         return dataclasses.replace(ev, violation=ev.violation + 1.0)
 
