@@ -240,7 +240,7 @@ class Rivals:
         beats = _dominance(
             self.repository_F[:, None, :], self.repository_CV[:, None], F[None], floor[None]
         )
-        return beats.any(axis=0)
+        return np.asarray(beats.any(axis=0))
 
 
 def nondominated_mask(F: object, CV: object) -> np.ndarray:

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from hybridplan.errors import InvalidInput
 from hybridplan.optimize.pareto import (
     FuzzySelection,
+    Rivals,
     SpreadResult,
     dominance_matrix,
     dominates,
@@ -632,3 +633,37 @@ class TestFuzzySelect:
             fuzzy_select([[0, 1], [1, 0]], [0, 0], thresholds=[[0, 1], [1, 0]])
         with pytest.raises(InvalidInput, match="at least one member"):
             fuzzy_select(np.empty((0, 2)), np.empty(0))
+
+
+def test_rivals_beat_a_candidate_whatever_violation_it_turns_out_to_have():
+    # Small integer objectives and violations, so ties and equal violations occur often.
+    rng = np.random.default_rng(3)
+    m, r = 400, 6
+    F = rng.integers(0, 4, (m, 2)).astype(float)
+    floor = rng.choice([0.0, 0.5, 1.0, 2.0], m)
+    rivals = Rivals(
+        rng.integers(0, 4, (m, 2)).astype(float),
+        rng.choice([0.0, 0.0, 0.5, 1.0, 3.0], m),
+        rng.integers(0, 4, (r, 2)).astype(float),
+        rng.choice([0.0, 0.0, 1.0], r),
+    )
+    beaten = rivals.beaten(F, floor)
+    assert 0 < beaten.sum() < m
+    for i in range(m):
+        for cv in (floor[i], floor[i] + 0.25, floor[i] + 1.0, 2.0 * floor[i] + 5.0):
+            personal = dominates(rivals.personal_F[i], rivals.personal_CV[i], F[i], cv)
+            # Against the repository: the candidate is dominated by some member (Definition 2).
+            D = dominance_matrix(
+                np.vstack([rivals.repository_F, F[i]]), np.append(rivals.repository_CV, cv)
+            )
+            repository = bool(D[:r, r].any())
+            if beaten[i]:
+                assert personal and repository, (i, cv)
+            elif cv == floor[i]:
+                # Not beaten: at its floor the candidate survives one of the two contests.
+                assert not (personal and repository), i
+    # take() keeps each candidate's own personal best and everyone's repository.
+    part = rivals.take(np.array([5, 2]))
+    assert np.array_equal(part.personal_F, rivals.personal_F[[5, 2]])
+    assert np.array_equal(part.repository_CV, rivals.repository_CV)
+    assert np.array_equal(part.beaten(F[[5, 2]], floor[[5, 2]]), beaten[[5, 2]])

@@ -8,6 +8,8 @@ import pytest
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.errors import InvalidInput
+from hybridplan.optimize.pareto import Rivals, dominance_matrix, dominates_pairwise
+from hybridplan.robot import puma560_link_boxes
 
 VIA = paper.via()
 LIMITS = paper.limits()
@@ -84,3 +86,93 @@ def test_end_conditions_beyond_the_limits_are_refused(ends, pattern):
         hp.TrajectoryProblem(paper.via(), limits, boundary=hp.BoundaryConditions(**ends))
     inside = {k: np.sign(v) * 0.5 * limits.jerk[0] for k, v in ends.items()}
     hp.TrajectoryProblem(paper.via(), limits, boundary=hp.BoundaryConditions(**inside))
+
+
+def scene_c_problem() -> hp.TrajectoryProblem:
+    via, obstacles = paper.obstacle_scene("c")
+    robot = hp.puma560()
+    checker = hp.CollisionChecker(robot, obstacles, puma560_link_boxes(), 0.02)
+    return hp.TrajectoryProblem(via, LIMITS, paper.INTERVAL_BOUNDS, collision=checker)
+
+
+def test_candidates_beaten_whatever_their_clearance_skip_the_certificate():
+    problem = scene_c_problem()
+    rng = np.random.default_rng(4)
+    X = rng.uniform(0.8, 3.0, size=(60, problem.n_var))
+    full = problem.evaluate(X)
+    limits_part = full.excess.sum(axis=(1, 2))
+    assert 0 < np.sum(limits_part > 0) < 60
+    # Rivals: personal bests that are feasible and faster and smoother than half of the
+    # candidates, infeasible (violation 0.5) for the others; one repository member dominating
+    # every candidate's objectives and one dominating no copy.
+    half = np.arange(60) % 2 == 0
+    personal_F = np.where(half[:, None], 0.5 * full.objectives, 2.0 * full.objectives)
+    personal_CV = np.where(half, 0.0, 0.5)
+    best = full.objectives.min(axis=0)
+    repository_F = np.array([0.5 * best, [1e9, 1e9]])
+    lazy = problem.evaluate(X, Rivals(personal_F, personal_CV, repository_F, np.zeros(2)))
+    skipped = ~lazy.certified
+    assert skipped.any() and lazy.certified.any()
+    # Only candidates that leave their limits are skipped; the others are evaluated exactly.
+    assert np.all(limits_part[skipped] > 0)
+    for name in ("objectives", "excess", "time_scale", "time_scale_error"):
+        assert np.array_equal(getattr(lazy, name), getattr(full, name)), name
+    for name in ("violation", "clearance", "collision"):
+        assert np.array_equal(getattr(lazy, name)[~skipped], getattr(full, name)[~skipped]), name
+    assert np.all(np.isnan(lazy.clearance[skipped]))
+    assert np.array_equal(lazy.violation[skipped], limits_part[skipped])
+    # With their true violation, every skipped candidate loses to its personal best and to the
+    # repository, and so does its time-scaled copy: the swarm decides the same.
+    assert np.all(
+        dominates_pairwise(
+            personal_F[skipped],
+            personal_CV[skipped],
+            full.objectives[skipped],
+            full.violation[skipped],
+        )
+    )
+    pool_F = np.vstack([repository_F, full.objectives[skipped]])
+    D = dominance_matrix(pool_F, np.append(np.zeros(2), full.violation[skipped]))
+    assert np.all(D[:2, 2:].any(axis=0))
+    # Which candidate with a personal best of violation 0.5 can be skipped depends on its limits.
+    odd = skipped & ~half
+    assert np.all(limits_part[odd] > 0.5)
+    copies = problem.time_scaled_copies(X, lazy)
+    true_copies = problem.time_scaled_copies(X, full)
+    assert copies[0].shape[0] == true_copies[0].shape[0] - np.sum(
+        skipped & np.isin(np.arange(60), _copied(problem, X, full))
+    )
+
+
+def _copied(problem: hp.TrajectoryProblem, X: np.ndarray, ev: hp.Evaluation) -> np.ndarray:
+    """Indices of the candidates that have a time-scaled copy."""
+    scaled = X * ev.safe_time_scale[:, None]
+    ok = np.isfinite(ev.safe_time_scale)
+    ok &= np.all((scaled >= problem.lower) & (scaled <= problem.upper), axis=1)
+    return np.flatnonzero(ok)
+
+
+def test_the_swarm_decides_the_same_without_the_skipped_certificates():
+    via, obstacles = paper.obstacle_scene("c")
+    config = hp.PlannerConfig(seed=2, swarm=hp.SwarmConfig(size=30, repository=30, iterations=8))
+    skipped = []
+    evaluate = hp.TrajectoryProblem.evaluate
+
+    def counting(self, X, rivals=None):
+        ev = evaluate(self, X, rivals)
+        skipped.append(int(np.sum(~ev.certified)))
+        return ev
+
+    def blind(self, X, rivals=None):
+        return evaluate(self, X)  # every candidate certified
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(hp.TrajectoryProblem, "evaluate", counting)
+        lazy = hp.plan(via, obstacles, limits=LIMITS, config=config)
+        mp.setattr(hp.TrajectoryProblem, "evaluate", blind)
+        every = hp.plan(via, obstacles, limits=LIMITS, config=config)
+    assert sum(skipped) > 0
+    for name in ("intervals", "objectives", "violation", "clearance"):
+        assert np.array_equal(getattr(lazy.front, name), getattr(every.front, name)), name
+    assert np.array_equal(lazy.history.feasible_fraction, every.history.feasible_fraction)
+    assert np.array_equal(lazy.history.hypervolume, every.history.hypervolume)
