@@ -3,7 +3,7 @@
 - :mod:`.shapes`: convex obstacles and their unions.
 - :mod:`.kinematics`: the link boxes' frames for whole batches of configurations.
 - :mod:`.broadphase`: vectorised bounds on every pair's distance.
-- :mod:`.narrowphase`: warm-started GJK (coal) for the pairs the bounds leave open.
+- :mod:`.narrowphase`: GJK (coal) for the pairs the bounds leave open.
 - :mod:`.certificate`: clearance certified over the continuous motion.
 - :mod:`.checker`: :class:`CollisionChecker`, which wires them.
 - :mod:`.gradients`: distances with exact gradients as a CasADi callback, for the refinement.

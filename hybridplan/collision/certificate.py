@@ -83,7 +83,6 @@ class SampledGeometry(Protocol):
         cap: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         closest_only: bool = True,
-        owner: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]: ...
 
 
@@ -468,7 +467,7 @@ def _sample(
     """Each group's distance ``(k, G)`` at the points ``(cand, span, x)`` with link ``frames``,
     exact below ``cap (k,)``; records the best sample of each trajectory in ``state``.
     ``bounds`` may be passed when already computed for these frames."""
-    value, calls = geometry.pair_distances(frames, cap, bounds, owner=cand)
+    value, calls = geometry.pair_distances(frames, cap, bounds)
     per_group = groups.least(value)
     d = per_group.min(axis=1, initial=np.inf)
     np.add.at(state.samples, cand, 1)

@@ -7,7 +7,7 @@ clearance is the minimum GJK distance (coal) over link-obstacle pairs and over t
 
 - :mod:`.kinematics`: the link boxes' frames for whole batches of configurations;
 - :mod:`.broadphase`: vectorised bounds on every pair's distance, which settle most pairs;
-- :mod:`.narrowphase`: warm-started GJK for the pairs the bounds leave open;
+- :mod:`.narrowphase`: GJK for the pairs the bounds leave open;
 - :mod:`.certificate`: the clearance over the continuous motion, certified between samples.
 """
 
@@ -122,7 +122,7 @@ class CollisionChecker:
 
     def __reduce__(self) -> tuple:
         # coal's distance functors do not pickle: a copy (for a worker process) is rebuilt from
-        # the constructor's arguments, with fresh warm-start requests.
+        # the constructor's arguments.
         args = (self.robot, self._obstacles, None, self.resolution, bool(self.self_pairs))
         return (CollisionChecker, args)
 
@@ -151,13 +151,12 @@ class CollisionChecker:
         cap: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         closest_only: bool = True,
-        owner: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Every pair's signed distance at the frames, exact (GJK) where it can be below
         ``cap (k,)``; see :meth:`.narrowphase.NarrowPhase.distances`. ``bounds`` may be passed
         when already computed for these frames."""
         bounds = self._bounds(frames) if bounds is None else bounds
-        return self._narrow.distances(frames, bounds, cap, closest_only, owner)
+        return self._narrow.distances(frames, bounds, cap, closest_only)
 
     def distances(self, Q: object) -> Distances:
         """Exact minimum link-obstacle distance for configurations ``Q (k, dof)`` (rad)."""

@@ -1,7 +1,9 @@
 """The narrow phase: GJK distances (coal) of the pairs the broad phase could not decide.
 
-Each pair keeps its own warm-started distance request: successive calls of a pair are mostly
-neighbouring samples of one trajectory, so its previous solution is a good first guess.
+Every GJK call starts from coal's default guess, so each distance is a function of its
+configuration alone. Warm starts from the pair's previous solution (mostly the neighbouring
+sample of the same trajectory) saved fewer GJK iterations than keeping the guess up to date
+cost through the bindings: on scene (c)'s swarm calls 6.3 us a call with them, 5.1 us without.
 
 A link box with rounded edges (:class:`~hybridplan.LinkBox` with a radius) is the intersection
 of its box and its rounded box: its pairs report the larger of the two distances, a lower bound
@@ -21,18 +23,8 @@ from ..robot import LinkBox
 from .depth import AGREE, penetration
 from .shapes import ConvexObstacle
 
-
-def _warm_request() -> coal.DistanceRequest:
-    request = coal.DistanceRequest()
-    request.gjk_initial_guess = coal.GJKInitialGuess.CachedGuess
-    return request
-
-
-# The cached guess of a fresh request: every trajectory's GJK calls start from it.
-_GUESS = coal.DistanceRequest().cached_gjk_guess.copy()
-_SUPPORT_GUESS = coal.DistanceRequest().cached_support_func_guess.copy()
-
-
+# Every call of distances(): coal's default tolerances and first guess (read, never written).
+_REQUEST = coal.DistanceRequest()
 # Witness points feed the refinement's distance gradients: GJK to 1e-10 m instead of the default
 # 1e-6 m (curved shapes such as cylinders otherwise give gradients noisy to ~1e-4), EPA to 1e-8 m
 # (at 1e-9 and below coal 3.0.3's EPA fails on some shallow box-cylinder penetrations and
@@ -41,12 +33,6 @@ _PRECISE = coal.DistanceRequest()
 _PRECISE.gjk_tolerance = 1e-10
 _PRECISE.epa_tolerance = 1e-8
 _IMPLAUSIBLE = 1e6  # m: no distance between a robot and its workspace comes near
-
-
-def _restart(request: coal.DistanceRequest) -> None:
-    """Start a request's warm start afresh (a new trajectory's first call of its pair)."""
-    request.cached_gjk_guess = _GUESS
-    request.cached_support_func_guess = _SUPPORT_GUESS
 
 
 def coal_transform(pose: np.ndarray) -> coal.Transform3s:
@@ -59,7 +45,7 @@ def coal_transform(pose: np.ndarray) -> coal.Transform3s:
 
 class NarrowPhase:
     """coal's distance functors for every link-obstacle pair and self-collision pair (index
-    pairs into ``links``), with one warm-started request per pair."""
+    pairs into ``links``)."""
 
     def __init__(
         self,
@@ -86,17 +72,10 @@ class NarrowPhase:
             for rg in self._round_geoms
         ]
         # Per link-obstacle pair index (link * parts + part), for the loop of distances(), one
-        # list lookup per call: the pair's functor, the obstacle's transform, the pair's own
-        # request (seeded with its last GJK result), and the functor and request of the link's
-        # rounded part (None without one).
+        # list lookup per call: the pair's functor, the obstacle's transform and the functor of
+        # the link's rounded part (None without one).
         self._by_pair = [
-            (
-                pairs[o],
-                self._obs_tf[o],
-                _warm_request(),
-                None if rounded is None else rounded[o],
-                _warm_request(),
-            )
+            (pairs[o], self._obs_tf[o], None if rounded is None else rounded[o])
             for pairs, rounded in zip(self._pairs, self._round_pairs)
             for o in range(self.n_parts)
         ]
@@ -104,7 +83,6 @@ class NarrowPhase:
             coal.ComputeDistance(self._link_geoms[a], self._link_geoms[b])
             for a, b in self.self_pairs
         ]
-        self._self_requests = [_warm_request() for _ in self.self_pairs]
 
     def distances(
         self,
@@ -112,7 +90,6 @@ class NarrowPhase:
         bounds: tuple[np.ndarray, np.ndarray],
         cap: np.ndarray,
         closest_only: bool = True,
-        owner: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Signed distance of every pair ``(k, L, O)``, exact where it can be below ``cap (k,)``
         and (with ``closest_only``) where the pair can be the closest of its configuration.
@@ -121,12 +98,6 @@ class NarrowPhase:
         ``cap``, and a valid lower bound otherwise. ``frames`` are the link boxes' rotations and
         centres (:func:`.kinematics.link_frames`), ``bounds`` their :class:`.broadphase.PairBounds`.
         Also returns the GJK calls per configuration.
-
-        GJK is warm-started from the pair's previous solution, but only within one trajectory
-        (``owner (k,)``, the trajectory of each configuration; one trajectory when ``None``):
-        each trajectory's calls run together and start from the same guess, so a trajectory's
-        distances do not depend on which others share the batch (a batch split over workers
-        gives the same bits).
         """
         k = frames[1].shape[0]
         lower, upper = bounds
@@ -135,12 +106,6 @@ class NarrowPhase:
         limit = np.minimum(upper.min(axis=1), cap) if closest_only else cap
         # GJK only where the bounds leave the pair undecided (and it could be the closest).
         rows, pairs = np.nonzero((lower <= limit[:, None]) & (upper > lower))
-        if owner is not None:
-            order = np.argsort(owner[rows], kind="stable")
-            rows, pairs = rows[order], pairs[order]
-            whose = owner[rows]
-        else:
-            whose = np.zeros(rows.size, int)
         value = lower.copy()
         res = coal.DistanceResult()
         n_obs = self.n_parts
@@ -149,12 +114,9 @@ class NarrowPhase:
         # One transform per link box, set in place: building a coal transform from numpy costs
         # as much as the GJK solve itself (2.2 against 1.4 us measured), setting one half that.
         pose, pose_b = coal.Transform3s(), coal.Transform3s()
-        started: dict[int, int] = {}  # pair -> the trajectory its request's guess comes from
-        started_r: dict[int, int] = {}  # the same, for the rounded parts' requests
-        # Link-obstacle pairs first, then self-collision pairs: each pair's calls keep their
-        # order, so its warm starts are the same. The frames of the link-obstacle calls are
-        # gathered in one step and the distances written back in one (per call, numpy's
-        # indexing cost a fifth of the loop).
+        # Link-obstacle pairs first, then self-collision pairs. The frames of the link-obstacle
+        # calls are gathered in one step and the distances written back in one (per call,
+        # numpy's indexing cost a fifth of the loop).
         obstacle = pairs < n_link_obs
         at, which = rows[obstacle], pairs[obstacle]
         link = which // n_obs
@@ -163,55 +125,32 @@ class NarrowPhase:
         # scene (c) fell from 1.66 to 1.51 s (profiled).
         set_rotation, set_translation, clear = pose.setRotation, pose.setTranslation, res.clear
         by_pair = self._by_pair
-        for R, c, p, w, lim in zip(
-            rot[at, link],
-            centre[at, link],
-            which.tolist(),
-            whose[obstacle].tolist(),
-            limit[at].tolist(),
-            strict=True,
+        for R, c, p, lim in zip(
+            rot[at, link], centre[at, link], which.tolist(), limit[at].tolist(), strict=True
         ):
-            compute, placed, request, rounded, other = by_pair[p]
-            if started.get(p) != w:
-                started[p] = w
-                _restart(request)
+            compute, placed, rounded = by_pair[p]
             clear()
             set_rotation(R)
             set_translation(c)
-            d = compute(pose, placed, request, res)
-            request.updateGuess(res)
+            d = compute(pose, placed, _REQUEST, res)
             if rounded is not None and d < lim:
                 # A link box with rounded edges: the larger of its two parts' distances, asked
                 # for only below the call's limit (above it the pair is not the closest, and
                 # the box's distance stands as a lower bound).
-                if started_r.get(p) != w:
-                    started_r[p] = w
-                    _restart(other)
                 clear()
-                d = max(d, rounded(pose, placed, other, res))
-                other.updateGuess(res)
+                d = max(d, rounded(pose, placed, _REQUEST, res))
             got.append(d)
         value[at, which] = got
         selfs = ~obstacle
-        for i, p, w in zip(
-            rows[selfs].tolist(),
-            pairs[selfs].tolist(),
-            whose[selfs].tolist(),
-            strict=True,
-        ):
+        for i, p in zip(rows[selfs].tolist(), pairs[selfs].tolist(), strict=True):
             s = p - n_link_obs
-            request = self._self_requests[s]
-            if started.get(p) != w:
-                started[p] = w
-                _restart(request)
             res.clear()
             a, b = self.self_pairs[s]
             pose.setRotation(rot[i, a])
             pose.setTranslation(centre[i, a])
             pose_b.setRotation(rot[i, b])
             pose_b.setTranslation(centre[i, b])
-            value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, request, res)
-            request.updateGuess(res)
+            value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, _REQUEST, res)
         return value, np.bincount(rows, minlength=k)
 
     def precise(
