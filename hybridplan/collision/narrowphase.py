@@ -112,7 +112,8 @@ class NarrowPhase:
         n_link_obs = self.n_links * n_obs
         rot, centre = frames
         # One transform per link box, set in place: building a coal transform from numpy costs
-        # as much as the GJK solve itself (2.2 against 1.4 us measured), setting one half that.
+        # as much as the GJK solve itself (2.2 against 1.4 us measured), setting one (rotation
+        # and translation in one call) a quarter of that.
         pose, pose_b = coal.Transform3s(), coal.Transform3s()
         # Link-obstacle pairs first, then self-collision pairs. The frames of the link-obstacle
         # calls are gathered in one step and the distances written back in one (per call,
@@ -123,15 +124,14 @@ class NarrowPhase:
         got = []
         # Methods bound once, per-pair objects in one list: with both, the loop's own time on
         # scene (c) fell from 1.66 to 1.51 s (profiled).
-        set_rotation, set_translation, clear = pose.setRotation, pose.setTranslation, res.clear
+        set_transform, clear = pose.setTransform, res.clear
         by_pair = self._by_pair
         for R, c, p, lim in zip(
             rot[at, link], centre[at, link], which.tolist(), limit[at].tolist(), strict=True
         ):
             compute, placed, rounded = by_pair[p]
             clear()
-            set_rotation(R)
-            set_translation(c)
+            set_transform(R, c)
             d = compute(pose, placed, _REQUEST, res)
             if rounded is not None and d < lim:
                 # A link box with rounded edges: the larger of its two parts' distances, asked
@@ -146,10 +146,8 @@ class NarrowPhase:
             s = p - n_link_obs
             res.clear()
             a, b = self.self_pairs[s]
-            pose.setRotation(rot[i, a])
-            pose.setTranslation(centre[i, a])
-            pose_b.setRotation(rot[i, b])
-            pose_b.setTranslation(centre[i, b])
+            pose.setTransform(rot[i, a], centre[i, a])
+            pose_b.setTransform(rot[i, b], centre[i, b])
             value[i, p] = 0.5 * self._self_compute[s](pose, pose_b, _REQUEST, res)
         return value, np.bincount(rows, minlength=k)
 
