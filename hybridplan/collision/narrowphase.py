@@ -3,7 +3,8 @@
 Every GJK call starts from coal's default guess, so each distance is a function of its
 configuration alone. Warm starts from the pair's previous solution (mostly the neighbouring
 sample of the same trajectory) saved fewer GJK iterations than keeping the guess up to date
-cost through the bindings: on scene (c)'s swarm calls 6.3 us a call with them, 5.1 us without.
+cost through the bindings: on scene (c)'s swarm calls 6.3 us a call with them, 5.1 us without
+(4.4 us with each pose set in one call).
 
 A link box with rounded edges (:class:`~hybridplan.LinkBox` with a radius) is the intersection
 of its box and its rounded box: its pairs report the larger of the two distances, a lower bound

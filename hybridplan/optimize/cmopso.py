@@ -265,6 +265,7 @@ def run(
     (:class:`.pareto.Rivals`: the personal bests and the repository); it may use them only to
     skip work whose outcome cannot change the swarm's decisions
     (:meth:`hybridplan.optimize.problem.TrajectoryProblem.evaluate`).
+
     ``reference_point`` ``(2,)`` is that of the hypervolume history and of the repository's
     trimming (:attr:`SwarmConfig.trim`). ``offer``, when given,
     derives extra candidates from each evaluated swarm (for the trajectory problem: the

@@ -288,6 +288,11 @@ class TrajectoryProblem:
         floor = excess.sum(axis=(1, 2))
         m = objectives.shape[0]
         certify = np.ones(m, bool)
+        if rivals is not None and rivals.personal_F.shape != objectives.shape:
+            raise InvalidInput(
+                f"rivals must hold one personal best per candidate, shape {objectives.shape}, "
+                f"but personal_F has shape {rivals.personal_F.shape}"
+            )
         if rivals is not None and self.collision is not None:
             scale = check.time_scale * (1.0 + time_scale_margin(check.time_scale_error))
             _, copy_F, copied = self._copies(X, objectives, scale)

@@ -137,6 +137,8 @@ def test_candidates_beaten_whatever_their_clearance_skip_the_certificate():
     # Which candidate with a personal best of violation 0.5 can be skipped depends on its limits.
     odd = skipped & ~half
     assert np.all(limits_part[odd] > 0.5)
+    with pytest.raises(InvalidInput, match="one personal best per candidate"):
+        problem.evaluate(X[:5], Rivals(personal_F, personal_CV, repository_F, np.zeros(2)))
     copies = problem.time_scaled_copies(X, lazy)
     true_copies = problem.time_scaled_copies(X, full)
     assert copies[0].shape[0] == true_copies[0].shape[0] - np.sum(
