@@ -51,9 +51,9 @@ def throughput(problem: hp.TrajectoryProblem, repeats: int) -> None:
     # The swarm's own batches: time spent inside evaluate during one default run.
     spent = []
 
-    def timed(X):
+    def timed(X, rivals=None):
         start = time.perf_counter()
-        out = problem.evaluate(X)
+        out = problem.evaluate(X, rivals)
         spent.append(time.perf_counter() - start)
         return out
 

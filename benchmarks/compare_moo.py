@@ -78,9 +78,9 @@ def timed_evaluate(clock: Clock) -> Iterator[None]:
     # the only way to time its evaluator without re-implementing plan().
     original = TrajectoryProblem.evaluate
 
-    def evaluate(self, X):
+    def evaluate(self, X, rivals=None):
         start = time.perf_counter()
-        ev = original(self, X)
+        ev = original(self, X, rivals)
         if clock.active:
             clock.seconds += time.perf_counter() - start
             clock.rows += ev.objectives.shape[0]
