@@ -854,6 +854,33 @@ def test_distances_of_an_empty_batch_are_empty():
     assert found.distance.shape == (0,) and found.point_link.shape == (0, 3)
 
 
+def test_a_pair_distance_depends_on_its_configuration_alone():
+    # Each GJK call starts afresh: a batch, its reverse and its configurations one by one give
+    # the same bits (so a batch split over workers cannot change a certificate), and the pairs
+    # coal solves agree with the precise solve to GJK's tolerance.
+    scene = list(paper.obstacle_scene("c")[1])
+    checker = col.CollisionChecker(ROBOT, scene, LINKS, self_collision=True)
+    Q = random_configurations(ROBOT, np.random.default_rng(7), 40)
+    frames = checker.link_frames(Q)
+    k = Q.shape[0]
+    value, calls = checker.pair_distances(frames, np.full(k, np.inf), closest_only=False)
+    assert calls.sum() > k
+    back = k - 1 - np.arange(k)
+    reversed_value, _ = checker.pair_distances(
+        (frames[0][back], frames[1][back]), np.full(k, np.inf), closest_only=False
+    )
+    assert np.array_equal(reversed_value[back], value)
+    for i in range(0, k, 7):
+        one, _ = checker.pair_distances(
+            (frames[0][i : i + 1], frames[1][i : i + 1]), np.full(1, np.inf), closest_only=False
+        )
+        assert np.array_equal(one[0], value[i])
+    n_parts = len(checker.parts)
+    for i, p in zip(*np.nonzero(value[:, : len(LINKS) * n_parts] < 0.3)):
+        precise = checker.pair(Q[i], int(p // n_parts), int(p % n_parts)).distance
+        assert abs(precise - value[i, p]) < 1e-5
+
+
 def test_via_rejection_names_the_obstacle_by_its_index_in_the_input():
     far = g.Union([g.Sphere(0.01, [5.0, 5.0, 5.0]), g.Sphere(0.01, [6.0, 6.0, 6.0])])
     touching = g.Sphere(0.01, [0.0, 0.0, 0.0])  # inside the shoulder box in every configuration

@@ -104,7 +104,7 @@ def test_candidates_beaten_whatever_their_clearance_skip_the_certificate():
     assert 0 < np.sum(limits_part > 0) < 60
     # Rivals: personal bests that are feasible and faster and smoother than half of the
     # candidates, infeasible (violation 0.5) for the others; one repository member dominating
-    # every candidate's objectives and one dominating no copy.
+    # every candidate's objectives and one dominating nothing.
     half = np.arange(60) % 2 == 0
     personal_F = np.where(half[:, None], 0.5 * full.objectives, 2.0 * full.objectives)
     personal_CV = np.where(half, 0.0, 0.5)
