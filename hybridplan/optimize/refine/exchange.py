@@ -63,8 +63,12 @@ _DISTANCE_BAND = 0.05
 _CLEARANCE_BACKOFF = 0.1
 # The trust region with obstacles: the first step may change each interval by this fraction of
 # it; the fraction grows by _GROW after an accepted step and shrinks by _SHRINK after a refused
-# one, and the solve ends when it falls below _TRUST_MIN.
-_TRUST_START = 0.05
+# one, and the solve ends when it falls below _TRUST_MIN. Scene (c), refine="all", seeds 0 and 2
+# (multistart reference 9.3217 s): the first region 0.05 of before (with _MODEL_TOL 1e-4) ended
+# at 9.3521 and 9.3352 s; 0.1 / 0.2 / 0.3 / 0.5 (with 1e-3) at 9.3225 / 9.3246 / 9.3242 / 9.3234
+# and 9.3224 / 9.3224 / 9.3363 / 9.3363 s. 0.2 then held on seeds 1, 3 and 4 (9.3252 / 9.3250 /
+# 9.3224 s), with 30-40 % fewer rounds and a higher hypervolume on all five (docs/performance.md).
+_TRUST_START = 0.2
 _GROW = 2.0
 _SHRINK = 0.25
 _TRUST_MAX = 1.0
@@ -77,10 +81,12 @@ _HOLD_RELAXED = 0.5
 # exact gradient at each working-set point, no coal call inside Ipopt); an accepted step that
 # ends inside the region is a stationary point of the round's exact-distance NLP, and ends the
 # solve, only when the linearised distances are within this (m) of coal's at the new iterate.
-# Measured on 16 members of scene (c)'s front (seed 0, jerk at each duration): 16.0 s, 103
-# rounds and a mean jerk gain of 2.08 % with coal inside Ipopt; 9.6 s, 85 rounds and 2.69 %
-# linearised (1e-5: 11.4 s, 99 rounds, 2.69 %; no such check: 6.8 s, 54 rounds, 2.53 %).
-_MODEL_TOL = 1e-4
+# Measured on 16 members of scene (c)'s front (seed 0, jerk at each duration, first region
+# 0.05): 16.0 s, 103 rounds and a mean jerk gain of 2.08 % with coal inside Ipopt; 9.6 s, 85
+# rounds and 2.69 % linearised at 1e-4 (1e-5: 11.4 s, 99 rounds, 2.69 %; no such check: 6.8 s,
+# 54 rounds, 2.53 %). With the first region 0.2, on the whole front (refine="all", seed 0): 547
+# rounds at 1e-4, 447 at 1e-3, for a median jerk gain of 3.00 and 2.94 %.
+_MODEL_TOL = 1e-3
 
 
 class ExchangeLoop:
