@@ -128,6 +128,17 @@ def _frames(
 
 
 @njit(cache=True)
+def _world_axis(R: np.ndarray, aligned: int, v: np.ndarray, out: np.ndarray) -> None:
+    """A joint's axis in the world into ``out`` ``(3,)``: column ``aligned`` of its frame's
+    rotation ``R``, or ``R v`` for the unit axis ``v`` of its frame (``aligned`` -1)."""
+    for a in range(3):
+        if aligned >= 0:
+            out[a] = R[a, aligned]
+        else:
+            out[a] = R[a, 0] * v[0] + R[a, 1] * v[1] + R[a, 2] * v[2]
+
+
+@njit(cache=True)
 def _chain_frames(
     Q: np.ndarray,
     rotation: np.ndarray,
@@ -175,12 +186,9 @@ def _chain_frames(
                     )
             q = Q[i, j]
             if kind[j] == _PRISMATIC:
+                _world_axis(R, aligned[j], axis[j], direction)
                 for a in range(3):
-                    if aligned[j] >= 0:
-                        p[a] += R[a, aligned[j]] * q
-                    else:
-                        v = axis[j]
-                        p[a] += (R[a, 0] * v[0] + R[a, 1] * v[1] + R[a, 2] * v[2]) * q
+                    p[a] += direction[a] * q
             elif kind[j] == _ALIGNED:
                 # Rotation about local axis e: the two other columns turn into each other.
                 e = aligned[j]
@@ -230,13 +238,7 @@ def _chain_frames(
                 axis_out[i, b, j] = arms[b, j]
                 if kind[j] == _PRISMATIC or carrier[b] < j:
                     continue
-                Rj = joint_rot[i, j]
-                for a in range(3):
-                    if aligned[j] >= 0:
-                        direction[a] = Rj[a, aligned[j]]
-                    else:
-                        v = axis[j]
-                        direction[a] = Rj[a, 0] * v[0] + Rj[a, 1] * v[1] + Rj[a, 2] * v[2]
+                _world_axis(joint_rot[i, j], aligned[j], axis[j], direction)
                 along, square = 0.0, 0.0
                 for a in range(3):
                     rel = box_centre[i, b, a] - joint_origin[i, j, a]
