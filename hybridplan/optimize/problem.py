@@ -30,6 +30,12 @@ def time_scale_margin(error: np.ndarray) -> np.ndarray:
     return np.maximum(TIME_SCALE_MARGIN, 2.0 * error)
 
 
+def safe_time_scale(scale: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """The time scale ``scale`` raised by its :func:`time_scale_margin`
+    (:attr:`Evaluation.safe_time_scale`)."""
+    return scale * (1.0 + time_scale_margin(error))
+
+
 def collision_term(clearance: np.ndarray, margin: float) -> np.ndarray:
     """``lambda(d)`` of eq. (2): 0 when the certified clearance exceeds the margin, else
     ``1 + (margin - clearance) / 0.1 m``, so deeper collisions rank as more infeasible."""
@@ -94,7 +100,7 @@ class Evaluation:
     @property
     def safe_time_scale(self) -> np.ndarray:
         """``(m,)``: :attr:`time_scale` raised by :attr:`time_scale_margin`."""
-        return self.time_scale * (1.0 + self.time_scale_margin)
+        return safe_time_scale(self.time_scale, self.time_scale_error)
 
     def take(self, index: np.ndarray) -> Evaluation:
         """The evaluation of the candidates ``index`` (indices or a boolean mask), in that order."""
@@ -294,7 +300,7 @@ class TrajectoryProblem:
                 f"but personal_F has shape {rivals.personal_F.shape}"
             )
         if rivals is not None and self.collision is not None:
-            scale = check.time_scale * (1.0 + time_scale_margin(check.time_scale_error))
+            scale = safe_time_scale(check.time_scale, check.time_scale_error)
             _, copy_F, copied = self._copies(X, objectives, scale)
             copy_beaten = np.ones(m, bool)
             copy_beaten[copied] = rivals.repository_beats(copy_F, np.zeros(copy_F.shape[0]))
