@@ -19,7 +19,7 @@ from scipy.optimize import minimize
 import hybridplan as hp
 from hybridplan import paper
 from hybridplan.optimize import cmopso
-from hybridplan.trajectory.spline import build_batch
+from hybridplan.trajectory.spline import NumpyBatch, build, build_batch
 from hybridplan.trajectory.symbolic import evaluate_symbolic
 
 VIA = paper.via()
@@ -38,16 +38,18 @@ def median_time(fn, repeats: int) -> float:
 def throughput(problem: hp.TrajectoryProblem, repeats: int) -> None:
     rng = np.random.default_rng(0)
     print("\nBatch evaluation (candidates per second, median of", repeats, "repeats)")
-    columns = ("evaluate", "spline numpy", "spline casadi", "all extrema")
+    columns = ("evaluate", "spline", "spline numpy", "spline casadi", "all extrema")
     print(f"{'batch':>7} " + " ".join(f"{c:>14}" for c in columns))
     zeros = np.zeros((2, 3, problem.dof))
     for m in (100, 1000):
         X = problem.lower + rng.random((m, problem.n_var)) * (problem.upper - problem.lower)
         t_eval = median_time(lambda X=X: problem.evaluate(X), repeats)
-        t_np = median_time(lambda X=X: build_batch(X, VIA, zeros, "free"), repeats)
+        t_sp = median_time(lambda X=X: build_batch(X, VIA, zeros, "free"), repeats)
+        t_np = median_time(lambda X=X: build(NumpyBatch(len(X)), X, VIA, zeros, "free"), repeats)
         t_ca = median_time(lambda X=X: evaluate_symbolic(X, VIA, zeros, "free"), repeats)
         t_ex = median_time(lambda X=X: problem.extrema(X), repeats)
-        print(f"{m:>7} " + " ".join(f"{m / t:>14,.0f}" for t in (t_eval, t_np, t_ca, t_ex)))
+        times = (t_eval, t_sp, t_np, t_ca, t_ex)
+        print(f"{m:>7} " + " ".join(f"{m / t:>14,.0f}" for t in times))
     # The swarm's own batches: time spent inside evaluate during one default run.
     spent = []
 
@@ -71,9 +73,10 @@ def throughput(problem: hp.TrajectoryProblem, repeats: int) -> None:
         f"  inside a default run (batches of {config.size}): {archive.evaluations:,} evaluations "
         f"in {sum(spent):.3f} s = {archive.evaluations / sum(spent):,.0f} per second"
     )
-    print("  evaluate = spline + exact limit violation (the swarm's call); spline numpy/casadi =")
-    print("  the same construction through the numpy batch and casadi Function.map; all extrema =")
-    print("  spline + exact extrema of every joint and derivative (used for the returned front).")
+    print("  evaluate = spline + exact limit violation (the swarm's call); spline = the compiled")
+    print("  batch (build_batch); spline numpy/casadi = the same construction's one definition")
+    print("  through numpy and casadi Function.map; all extrema = spline + exact extrema of every")
+    print("  joint and derivative (used for the returned front).")
 
 
 def sampled_min_time(problem: hp.TrajectoryProblem, start: np.ndarray) -> tuple[float, float]:

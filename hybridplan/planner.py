@@ -88,7 +88,7 @@ def plan(
     # PlanInputs checks and normalises what plan() accepts (array_like via, robot and boundary
     # None for the defaults, any obstacle sequence); its fields are typed as stored.
     inputs = PlanInputs(via, limits, robot, obstacles, boundary)  # type: ignore[arg-type]
-    _check_batch_memory(config, inputs.via.shape[0])
+    _check_batch_memory(config, *inputs.via.shape)
     problem = inputs.problem(config)
     setup = time.perf_counter()
     records: tuple[Refinement, ...] = ()
@@ -217,13 +217,13 @@ def _executor(config: PlannerConfig, executor: object) -> object:
 MAX_BATCH_BYTES = 4 * 2**30
 
 
-def _check_batch_memory(config: PlannerConfig, n_via: int) -> None:
-    """:class:`InvalidInput` when the swarm's batch of boundary systems would not fit."""
-    need = batch_bytes(config.swarm.size, n_via)
+def _check_batch_memory(config: PlannerConfig, n_via: int, dof: int) -> None:
+    """:class:`InvalidInput` when the swarm's batch of splines would not fit."""
+    need = batch_bytes(config.swarm.size, n_via, dof)
     if need > MAX_BATCH_BYTES:
         raise InvalidInput(
             f"a swarm of {config.swarm.size} candidates through {n_via} via-points needs about "
-            f"{need / 2**30:.1f} GiB for each batch of boundary systems (at most "
+            f"{need / 2**30:.1f} GiB for each batch of splines (at most "
             f"{MAX_BATCH_BYTES / 2**30:.0f} GiB): lower swarm.size or use fewer via-points"
         )
 

@@ -215,10 +215,13 @@ def test_wrong_arguments_are_refused_before_planning(kwargs, pattern):
 
 
 def test_a_swarm_batch_too_large_for_memory_is_refused_before_planning():
-    via = np.zeros((1000, 6))
-    via[:, 0] = np.linspace(0.0, 1.0, 1000)  # 1000 via-points: (1006 x 1006) per candidate
-    config = hp.PlannerConfig(swarm=hp.SwarmConfig(size=1000))
-    with pytest.raises(InvalidInput, match=r"swarm of 1000 candidates through 1000 via-points"):
+    via = np.zeros((3000, 6))
+    via[:, 0] = np.linspace(0.0, 1.0, 3000)
+    # Each candidate's spline through 3000 via-points has 3001 spans of 36 Taylor coefficients
+    # (0.86 MB, with the control points and knots 1.1 MB), and its evaluation holds about twice
+    # that: over 10 GB for 5000 candidates, more than the 4 GiB allowed.
+    config = hp.PlannerConfig(swarm=hp.SwarmConfig(size=5000))
+    with pytest.raises(InvalidInput, match=r"swarm of 5000 candidates through 3000 via-points"):
         hp.plan(via, limits=LIMITS, config=config)
 
 

@@ -8,8 +8,11 @@ and holds every interior time once, giving ``N = n + 6`` control points, fixed b
 interpolation conditions and velocity, acceleration and jerk at both ends.
 
 One definition of that construction, :func:`build`, is written against a tiny array backend, so the
-same code yields the numpy batch (a whole swarm at once, :class:`NumpyBatch`) and the CasADi
-expressions of ``h`` used by the refinement (:mod:`hybridplan.trajectory.symbolic`). Its output
+same code yields the CasADi expressions of ``h`` used by the refinement
+(:mod:`hybridplan.trajectory.symbolic`) and a numpy evaluation of a whole batch
+(:class:`NumpyBatch`). The swarm's batches go through :func:`build_batch`, one compiled loop that
+takes the same steps candidate by candidate (3.5 times faster on the paper benchmark's batches of
+100) and is tested against the numpy evaluation of the definition. Its output
 is the local Taylor form of every knot span: on span ``s`` of length ``h_s`` and local coordinate
 ``x = (t - t_s) / h_s`` in ``[0, 1]``, ``q(t) = sum_r b[s, r] x**r``; the ``r``-th time
 derivative is ``h_s**-r`` times the ``r``-th ``x`` derivative. Time is normalised by the duration
@@ -24,8 +27,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import BSpline
 
+from .._compiled import kernel_array
 from .._validation import as_float_array, check_number
 from ..config import BoundaryConditions, VirtualPoints
 from ..errors import InvalidInput
@@ -36,6 +41,7 @@ N_COEFFS = DEGREE + 1
 # 3-point Gauss-Legendre on [0, 1]: exact for the squared jerk, a quartic in x on each span.
 _GAUSS_X = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
 _GAUSS_W = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+_INV_FACTORIAL = tuple(1.0 / math.factorial(r) for r in range(N_COEFFS))
 
 
 def n_intervals(n_via: int, mode: VirtualPoints) -> int:
@@ -182,7 +188,7 @@ def build(ops: Any, h: Any, via: Any, boundary: Any, mode: VirtualPoints) -> Con
 
     coeffs = []
     for order in range(N_COEFFS):
-        inv_fact = 1.0 / math.factorial(order)
+        inv_fact = _INV_FACTORIAL[order]
         acc = 0.0
         for j in range(N_COEFFS):
             weight = ops.first(ders[order][j], n_spans) * inv_fact
@@ -209,7 +215,8 @@ def build(ops: Any, h: Any, via: Any, boundary: Any, mode: VirtualPoints) -> Con
 
 
 class NumpyBatch:
-    """Array backend for :func:`build` over a batch of ``m`` candidates.
+    """Array backend for :func:`build` over a batch of ``m`` candidates: the definition
+    evaluated with numpy, which :func:`build_batch`'s compiled loop is checked against.
 
     Per-candidate scalars are ``(m, 1)``, per-point values ``(m, P)``, per-span matrices
     ``(m, S, dof)``; the boundary systems are solved together by one batched LU.
@@ -287,22 +294,265 @@ class NumpyBatch:
         self.m = m
 
 
-def batch_bytes(m: int, n_via: int) -> int:
-    """About the peak memory (bytes) of :func:`build_batch` for ``m`` candidates through
-    ``n_via`` via-points: the dense ``(m, N, N)`` boundary systems with ``N = n_via + 6``, once
-    more for the solve's factorisation (measured 1.2-1.4 times the systems for 100-300 points)."""
+def batch_bytes(m: int, n_via: int, dof: int) -> int:
+    """About the peak memory (bytes) of evaluating ``m`` candidates through ``n_via`` via-points
+    of ``dof`` joints: :func:`build_batch`'s outputs (the Taylor coefficients most of them) and
+    the exact limit check's arrays of about the same size (measured: a peak 1.8 times the
+    outputs for 200 candidates through 1,000 via-points). Linear in ``m`` and ``n_via``: the
+    boundary systems are solved one candidate at a time in one banded workspace."""
     n_ctrl = n_via + N_COEFFS
-    return int(1.5 * m * n_ctrl * n_ctrl * 8)
+    n_spans = n_via + 1
+    per_candidate = (n_ctrl + n_spans * N_COEFFS + 1) * dof + 2 * n_ctrl + n_spans + 1
+    return 2 * 8 * m * per_candidate
 
 
 def build_batch(
     h: np.ndarray, via: np.ndarray, boundary: np.ndarray, mode: VirtualPoints
 ) -> Construction:
-    """:func:`build` for a batch ``h`` ``(m, n_h)``; the coefficients become ``(m, S, 6, dof)``."""
-    out = build(NumpyBatch(h.shape[0]), h, via, boundary, mode)
-    out.coeffs = np.stack(out.coeffs, axis=2)
-    out.duration = out.duration[:, 0]
-    return out
+    """:func:`build` for a batch ``h`` ``(m, n_h)``, in one compiled loop over the candidates
+    (:func:`_construct`); the coefficients are ``(m, S, 6, dof)``.
+
+    The same arithmetic as ``build(NumpyBatch(m), ...)`` step for step, except the linear
+    solve (a banded elimination here, LAPACK's dense LU there), so the two agree to rounding.
+    """
+    h = kernel_array(h)
+    via = kernel_array(via)
+    boundary = kernel_array(boundary)
+    m = h.shape[0]
+    n, dof = via.shape
+    if h.ndim != 2 or h.shape[1] != n_intervals(n, mode) or boundary.shape != (2, 3, dof):
+        raise InvalidInput(
+            f"build_batch takes intervals (m, {n_intervals(n, mode)}) and end conditions "
+            f"(2, 3, {dof}) for {n} via-points in {mode!r} mode, got {h.shape} and {boundary.shape}"
+        )
+    n_spans = n + 1
+    intervals = np.empty((m, n_spans))
+    duration = np.empty(m)
+    knots = np.empty((m, n + 2 * N_COEFFS))
+    ctrl = np.empty((m, n + N_COEFFS, dof))
+    coeffs = np.empty((m, n_spans, N_COEFFS, dof))
+    jerk_rms = np.empty((m, dof))
+    _construct(
+        h, via, boundary, mode == "midpoint", intervals, duration, knots, ctrl, coeffs, jerk_rms
+    )
+    return Construction(
+        intervals=intervals,
+        duration=duration,
+        knots=knots,
+        control_points=ctrl,
+        coeffs=coeffs,
+        jerk_rms=jerk_rms,
+        jerk_objective=jerk_rms.sum(axis=-1),
+    )
+
+
+@njit(cache=True)
+def _basis_derivatives_at(
+    window: np.ndarray, u: float, ndu: np.ndarray, a: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`_basis_derivatives` for one point, into ``out[k, j]``; ``ndu`` ``(6, 6)`` and
+    ``a`` ``(4, 6)`` are workspaces. The same steps on floats, written again because in a numba
+    loop the generic version's lists of lists cost microseconds to build at every call."""
+    p = DEGREE
+    left = a[2]
+    right = a[3]
+    ndu[0, 0] = 1.0
+    for j in range(1, p + 1):
+        left[j] = u - window[p - j]
+        right[j] = window[p - 1 + j] - u
+        saved = 0.0
+        for r in range(j):
+            ndu[j, r] = right[r + 1] + left[j - r]
+            temp = ndu[r, j - 1] / ndu[j, r]
+            ndu[r, j] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        ndu[j, j] = saved
+    for j in range(p + 1):
+        out[0, j] = ndu[j, p]
+    for r in range(p + 1):
+        s1, s2 = 0, 1
+        a[0, 0] = 1.0
+        for k in range(1, p + 1):
+            d = 0.0
+            rk, pk = r - k, p - k
+            if r >= k:
+                a[s2, 0] = a[s1, 0] / ndu[pk + 1, rk]
+                d = a[s2, 0] * ndu[rk, pk]
+            j1 = 1 if rk >= -1 else -rk
+            j2 = k - 1 if r - 1 <= pk else p - r
+            for j in range(j1, j2 + 1):
+                a[s2, j] = (a[s1, j] - a[s1, j - 1]) / ndu[pk + 1, rk + j]
+                d = d + a[s2, j] * ndu[rk + j, pk]
+            if r <= pk:
+                a[s2, k] = -a[s1, k - 1] / ndu[pk + 1, r]
+                d = d + a[s2, k] * ndu[r, pk]
+            out[k, r] = d
+            s1, s2 = s2, s1
+    factor = p
+    for k in range(1, p + 1):
+        for j in range(p + 1):
+            out[k, j] = out[k, j] * factor
+        factor *= p - k
+
+
+# The boundary system's band: a row's six entries start at most 5 columns left of its diagonal
+# (the end jerk row) and end at most 5 right of it (the first via-point's row).
+_BAND = DEGREE
+
+
+@njit(cache=True)
+def _solve_banded(a: np.ndarray, b: np.ndarray) -> None:
+    """Solve ``a x = b`` in place (``x`` into ``b``; ``a`` overwritten) for the boundary system,
+    whose nonzeros lie within ``_BAND`` diagonals of the main one: Gaussian elimination with
+    partial pivoting restricted to the band (row exchanges widen it to ``2 * _BAND`` above).
+
+    Written by hand because a numba loop cannot call LAPACK's banded solver (``dgbsv``) and
+    still be cached, and the dense LU costs ``O(N**3)`` where the band needs ``O(N)``.
+    """
+    n = a.shape[0]
+    for k in range(n):
+        last = min(k + _BAND, n - 1)
+        pivot = k
+        for i in range(k + 1, last + 1):
+            if abs(a[i, k]) > abs(a[pivot, k]):
+                pivot = i
+        right = min(k + 2 * _BAND, n - 1)
+        if pivot != k:
+            for c in range(k, right + 1):
+                a[k, c], a[pivot, c] = a[pivot, c], a[k, c]
+            for c in range(b.shape[1]):
+                b[k, c], b[pivot, c] = b[pivot, c], b[k, c]
+        for i in range(k + 1, last + 1):
+            f = a[i, k] / a[k, k]
+            if f != 0.0:
+                for c in range(k + 1, right + 1):
+                    a[i, c] -= f * a[k, c]
+                for c in range(b.shape[1]):
+                    b[i, c] -= f * b[k, c]
+    for k in range(n - 1, -1, -1):
+        right = min(k + 2 * _BAND, n - 1)
+        for c in range(b.shape[1]):
+            acc = b[k, c]
+            for j in range(k + 1, right + 1):
+                acc -= a[k, j] * b[j, c]
+            b[k, c] = acc / a[k, k]
+
+
+@njit(cache=True)
+def _end_value(end: np.ndarray, order: int, step: float, d: int) -> float:
+    """An end condition of ``order`` (1..3) in local span units, as in :func:`build` (the
+    power through ``pow``, as numpy takes it)."""
+    return end[order - 1, d] * step ** float(order)
+
+
+@njit(cache=True)
+def _construct(
+    h: np.ndarray,
+    via: np.ndarray,
+    boundary: np.ndarray,
+    midpoint: bool,
+    intervals: np.ndarray,
+    duration: np.ndarray,
+    knots: np.ndarray,
+    ctrl: np.ndarray,
+    coeffs: np.ndarray,
+    jerk_rms: np.ndarray,
+) -> None:
+    """:func:`build` for every row of ``h``, written into the output arrays (shapes as in
+    :func:`build_batch`), in the same order of operations as the numpy backend."""
+    m, n_h = h.shape
+    n, dof = via.shape
+    n_spans = n + 1
+    n_ctrl = n + N_COEFFS
+    gauss_x = np.array(_GAUSS_X)
+    gauss_w = np.array(_GAUSS_W)
+    ders = np.empty((n_spans + 1, N_COEFFS, N_COEFFS))  # per point: order x basis function
+    ndu = np.empty((N_COEFFS, N_COEFFS))
+    work = np.empty((4, N_COEFFS))
+    system = np.zeros((n_ctrl, n_ctrl))
+    rhs = np.empty((n_ctrl, dof))
+    for c in range(m):
+        full = intervals[c]
+        if not midpoint:
+            full[:] = h[c]
+        elif n_h == 1:
+            full[:] = h[c, 0] / 3.0
+        else:
+            full[0] = full[1] = h[c, 0] / 2.0
+            full[2:-2] = h[c, 1:-1]
+            full[-2] = full[-1] = h[c, -1] / 2.0
+        total = 0.0
+        kn = knots[c]
+        kn[:N_COEFFS] = 0.0
+        for s in range(n_spans):
+            total = total + full[s]
+            if s < n_spans - 1:
+                kn[N_COEFFS + s] = total  # normalised below, once the duration is known
+        for s in range(n_spans - 1):
+            kn[N_COEFFS + s] = kn[N_COEFFS + s] / total
+        kn[N_COEFFS + n_spans - 1 :] = 1.0
+        duration[c] = total
+
+        # Points: the left end of every span, then u = 1 (the right end of the last span).
+        for point in range(n_spans + 1):
+            span = DEGREE + point if point < n_spans else DEGREE + n
+            u = kn[span] if point < n_spans else kn[DEGREE + n + 1]
+            width = kn[span + 1] - kn[span]
+            out = ders[point]
+            _basis_derivatives_at(kn[span - 4 : span + 6], u, ndu, work, out)
+            scale = 1.0
+            for k in range(1, DEGREE + 1):
+                scale = scale * width
+                for j in range(N_COEFFS):
+                    out[k, j] = out[k, j] * scale
+
+        # The rows of build: position, then v, a, j at the start; each interior via-point; the
+        # last via-point, then v, a, j at the end (columns as in build).
+        system[:, :] = 0.0
+        r = 0
+        for order in range(4):
+            for j in range(N_COEFFS):
+                system[r, j] = ders[0, order, j]
+            for d in range(dof):
+                rhs[r, d] = via[0, d] if order == 0 else _end_value(boundary[0], order, full[0], d)
+            r += 1
+        for k in range(1, n - 1):
+            for j in range(N_COEFFS):
+                system[r, k + 1 + j] = ders[k + 1, 0, j]
+            rhs[r] = via[k]
+            r += 1
+        for order in range(4):
+            for j in range(N_COEFFS):
+                system[r, n + j] = ders[n_spans, order, j]
+            for d in range(dof):
+                rhs[r, d] = (
+                    via[n - 1, d] if order == 0 else _end_value(boundary[1], order, full[-1], d)
+                )
+            r += 1
+        _solve_banded(system, rhs)
+        ctrl[c] = rhs
+
+        cc = coeffs[c]
+        for order in range(N_COEFFS):
+            inv_fact = _INV_FACTORIAL[order]
+            for s in range(n_spans):
+                for d in range(dof):
+                    acc = 0.0
+                    for j in range(N_COEFFS):
+                        acc = acc + ders[s, order, j] * inv_fact * rhs[s + j, d]
+                    cc[s, order, d] = acc
+
+        # Exact jerk integral, as in build: a quadratic in x on each span, 3-point Gauss.
+        for d in range(dof):
+            total_jerk = 0.0
+            for s in range(n_spans):
+                integral = 0.0
+                for g in range(3):
+                    x = gauss_x[g]
+                    jerk = 6.0 * cc[s, 3, d] + 24.0 * x * cc[s, 4, d] + 60.0 * x * x * cc[s, 5, d]
+                    integral = integral + gauss_w[g] * jerk * jerk
+                total_jerk = total_jerk + integral * full[s] ** -5.0
+            jerk_rms[c, d] = math.sqrt(total_jerk / total)
 
 
 # ViaPointSpline.sample's default bound: ten million samples of a six-joint arm are 2 GB.

@@ -23,7 +23,7 @@ from strategies import value as _value
 from hybridplan import paper
 from hybridplan.config import BoundaryConditions
 from hybridplan.errors import InvalidInput
-from hybridplan.trajectory.spline import ViaPointSpline, build_batch
+from hybridplan.trajectory.spline import NumpyBatch, ViaPointSpline, build, build_batch
 
 BENCH_VIA = paper.via()
 BENCH_H_MID = np.array([2.5, 3.0, 2.0])  # midpoint mode: n - 1 = 3 intervals
@@ -554,3 +554,48 @@ def test_build_batch_equals_single_splines(case, m, rnd):
         knots = np.concatenate([np.zeros(6), s.times[1:-1], np.full(6, s.duration)])
         b = BSpline(knots, out.control_points[i], 5)
         np.testing.assert_allclose(b(s.via_times), via, atol=1e-9 * max(1.0, pscale))
+
+
+@FAST
+@given(
+    spline_cases(with_boundary=True, n_max=60), st.integers(1, 3), st.randoms(use_true_random=False)
+)
+def test_compiled_batch_equals_the_definition_evaluated_with_numpy(case, m, rnd):
+    """build_batch's compiled loop (banded elimination) against the one definition, build,
+    evaluated through the numpy backend (LAPACK's dense LU): the same to rounding."""
+    via, h, mode, bc = case
+    rng = np.random.default_rng(rnd.randrange(2**32))
+    H = np.vstack([h, rng.uniform(0.05, 5.0, size=(m - 1, h.size))])
+    boundary = bc.as_array(via.shape[1])
+    got = build_batch(H, via, boundary, mode)
+    ref = build(NumpyBatch(m), H, via, boundary, mode)
+    coeffs = np.stack(ref.coeffs, axis=2)
+    for name, a, b in (
+        ("coeffs", got.coeffs, coeffs),
+        ("control points", got.control_points, ref.control_points),
+        ("jerk rms", got.jerk_rms, ref.jerk_rms),
+    ):
+        scale = np.abs(b).max(axis=tuple(range(1, b.ndim)), keepdims=True) + 1e-300
+        np.testing.assert_allclose(a / scale, b / scale, rtol=0, atol=1e-11, err_msg=name)
+    np.testing.assert_array_equal(got.knots, ref.knots)
+    np.testing.assert_array_equal(got.intervals, ref.intervals)
+    np.testing.assert_array_equal(got.duration, ref.duration[:, 0])
+
+
+def test_dense_path_equals_scipy_interpolation():
+    """Eighty via-points: the banded elimination over a long system against scipy's own solve
+    of the same interpolation problem."""
+    rng = np.random.default_rng(3)
+    via = np.cumsum(rng.uniform(-0.2, 0.2, size=(80, 2)), axis=0)
+    h = rng.choice([0.05, 0.3, 5.0], size=81)
+    s = ViaPointSpline(via, h)
+    knots = np.concatenate([np.zeros(6), s.times[1:-1], np.full(6, s.duration)])
+    zero = [(order, np.zeros(2)) for order in (1, 2, 3)]
+    ref = make_interp_spline(s.via_times, via, k=5, t=knots, bc_type=(zero, zero))
+    np.testing.assert_allclose(s.control_points, ref.c, rtol=0, atol=1e-9 * np.abs(ref.c).max())
+    np.testing.assert_allclose(s(s.via_times), via, atol=1e-9)
+
+
+def test_build_batch_names_what_it_takes():
+    with pytest.raises(InvalidInput, match=r"intervals \(m, 5\)"):
+        build_batch(np.ones((2, 4)), paper.via(), np.zeros((2, 3, 6)), "free")
