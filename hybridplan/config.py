@@ -285,7 +285,8 @@ class SwarmConfig:
 
 @dataclass(frozen=True)
 class RefineConfig:
-    """The Ipopt refinement of archive members (:mod:`hybridplan.optimize.refine`).
+    """The Ipopt refinement of archive members (:mod:`hybridplan.optimize.refine`); with
+    obstacles, its rounds on linearised distances are solved by CasADi's SQP instead.
 
     Parameters
     ----------
@@ -308,9 +309,10 @@ class RefineConfig:
         Exchange rounds per solve: the limits are imposed at the critical points of the current
         iterate, which are found again after each Ipopt solve until the exact check passes.
     max_iterations : int
-        Ipopt iterations per round.
+        Ipopt (or SQP) iterations per round.
     tolerance : float
-        Ipopt's convergence tolerance ``tol``.
+        Ipopt's convergence tolerance ``tol``; the SQP's primal and dual tolerances and its
+        QPs' feasibility tolerance.
     """
 
     members: RefineMembers = "all"

@@ -28,6 +28,7 @@ from hybridplan.errors import InvalidInput
 from hybridplan.optimize.problem import TrajectoryProblem
 from hybridplan.optimize.refine import Refiner, reference_front, travel_start
 from hybridplan.optimize.refine.exchange import ExchangeLoop
+from hybridplan.optimize.refine.nlp import SQP_STALLED, RoundSolver, _sqp_options
 from hybridplan.robot import puma560_link_boxes
 from hybridplan.trajectory.limits import critical_points
 from hybridplan.trajectory.spline import build_batch
@@ -569,9 +570,72 @@ def test_a_linearised_rounds_shared_graph_is_the_rounds_own_nlp(scene_c_members,
         jacobian = ca.Function("J", [nlp._h], [ca.jacobian(rows, nlp._h)])
         np.testing.assert_allclose(np.asarray(jacobian(h))[used], J0, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(lbg[used[k:]][1:], held.bound)
-        assert ubg[graph.k_lim] == budget
+        # The budget row sits 1e-8 inside, like the limits: the SQP ends on its active rows.
+        assert budget * (1 - 2e-8) < ubg[graph.k_lim] < budget
         free = np.setdiff1d(np.arange(g.size), used)
         assert np.all(np.isinf(lbg[free])) and np.all(np.isinf(ubg[free]))
+
+
+@pytest.mark.parametrize("minimise", ["jerk", "time"])
+def test_a_linearised_round_solved_by_the_sqp_is_as_good_as_ipopt(scene_c_members, minimise):
+    """The SQP that solves a linearised round (DAQP's QPs) against Ipopt on the same NLP, both
+    from the member in a trust region of 0.2: the SQP's point holds every row and bound to the
+    tolerance and its objective is not above Ipopt's beyond rounding (1e-9 relative; measured
+    1e-12 to 2e-10 below it)."""
+    problem, members = scene_c_members
+    loop = ExchangeLoop(problem, RefineConfig())
+    nlp = loop.nlp
+    for h in members:
+        target = problem.margin + 0.002
+        built, limits, distances = loop._working_sets(h, target, None)
+        held = loop._held(distances, built, target, True, 1.0)
+        budget = float(built.duration[0]) if minimise == "jerk" else float(built.jerk_objective[0])
+        solver, lbg, ubg = nlp.build(limits, held, minimise, budget)
+        (graph,) = [g for g in nlp._graphs.values() if g.solver is solver.solver]
+        x, p = ca.MX.sym("x", problem.n_var), ca.MX.sym("p", solver.parameters.size)
+        f, g = graph.function(x, p)
+        # Ipopt as the refinement sets it up, with no relaxation of the bounds.
+        ipopt = ca.nlpsol("ipopt", "ipopt", {"x": x, "p": p, "f": f, "g": g}, nlp._options())
+        low = np.maximum(problem.lower, 0.8 * h)
+        high = np.minimum(problem.upper, 1.2 * h)
+        bounds = {"x0": h, "lbx": low, "ubx": high, "lbg": lbg, "ubg": ubg}
+        ours = solver(**bounds)
+        theirs = ipopt(p=solver.parameters, **bounds)
+        assert solver.stats()["success"] or solver.stats()["return_status"] == SQP_STALLED
+        assert ipopt.stats()["success"]
+        x_ours = np.asarray(ours["x"]).ravel()
+        f_ours, g_ours = (np.asarray(v).ravel() for v in graph.function(x_ours, solver.parameters))
+        assert np.all(x_ours >= low - 1e-10) and np.all(x_ours <= high + 1e-10)
+        assert np.all(g_ours >= lbg - 1e-9) and np.all(g_ours <= ubg + 1e-9)
+        f_theirs = float(theirs["f"])
+        assert f_ours[0] <= f_theirs + 1e-9 * abs(f_theirs)
+        # And the step is worth taking: the member is not already the round's optimum.
+        assert f_theirs < float(graph.function(h, solver.parameters)[0])
+
+
+def test_a_round_the_sqp_does_not_solve_goes_to_ipopt(scene_c_members):
+    """Where the linearised round's SQP ends unsolved (here: one iteration allowed), the round
+    is solved again by Ipopt from the same start, and its statistics are Ipopt's."""
+    problem, members = scene_c_members
+    loop = ExchangeLoop(problem, RefineConfig())
+    h = members[1]
+    target = problem.margin + 0.002
+    built, limits, distances = loop._working_sets(h, target, None)
+    held = loop._held(distances, built, target, True, 1.0)
+    budget = float(built.duration[0])
+    solver, lbg, ubg = loop.nlp.build(limits, held, "jerk", budget)
+    graph = solver.graph
+    options = {**_sqp_options(RefineConfig()), "max_iter": 1}
+    one_step = ca.nlpsol("one_step", "sqpmethod", graph._problem, options)
+    bounds = {"x0": h, "lbx": 0.8 * h, "ubx": 1.2 * h, "lbg": lbg, "ubg": ubg}
+    out = RoundSolver(one_step, None, solver.parameters, graph)(**bounds)
+    assert one_step.stats()["return_status"] == "Maximum_Iterations_Exceeded"
+    ipopt = graph.ipopt(p=solver.parameters, **bounds)
+    np.testing.assert_array_equal(np.asarray(out["x"]), np.asarray(ipopt["x"]))
+    round_solver = RoundSolver(one_step, None, solver.parameters, graph)
+    round_solver(**bounds)
+    assert round_solver.stats()["return_status"] == "Solve_Succeeded"
+    assert round_solver.stats()["iter_count"] == graph.ipopt.stats()["iter_count"]
 
 
 @pytest.mark.parametrize("rounds", [1, 2])

@@ -27,13 +27,13 @@ region with nothing gained shows that its round's NLP has no descent direction t
 infeasible start (a repair) takes every step, without a region, until an iterate is feasible.
 
 Within a region the distances are linearised in the configurations at the round's iterate
-(``d0 + g . (q(h) - q0)`` per working-set point, ``g`` coal's exact gradient), so Ipopt runs on
-CasADi expressions alone; a repair's long steps keep coal inside Ipopt (a callback with its
-exact Jacobian). The linearisation agrees with the exact distances in value and gradient at
-the iterate, so a stationary point there is one of the exact round too; an accepted step that
-ends inside the region ends the solve only where the linearisation is within
-:data:`_MODEL_TOL` of the exact distances at the new iterate, else the next round linearises
-there.
+(``d0 + g . (q(h) - q0)`` per working-set point, ``g`` coal's exact gradient), so the round is
+a smooth NLP of CasADi expressions alone, which an SQP solves (:mod:`.nlp`); a repair's long
+steps keep coal inside Ipopt (a callback with its exact Jacobian). The linearisation agrees
+with the exact distances in value and gradient at the iterate, so a stationary point there is
+one of the exact round too; an accepted step that ends inside the region ends the solve only
+where the linearisation is within :data:`_MODEL_TOL` of the exact distances at the new
+iterate, else the next round linearises there.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ from ...trajectory.limits import critical_points
 from ...trajectory.polynomial import derivative_coeffs, horner
 from ...trajectory.spline import Construction
 from ..problem import Evaluation, TrajectoryProblem
-from .nlp import DistanceSet, EpsilonNLP, LimitSet
+from .nlp import SQP_STALLED, DistanceSet, EpsilonNLP, LimitSet
 from .records import Objective, Solution, SolveOutcome
 
 # A critical point joins the working set when its value reaches this fraction of its band.
@@ -99,15 +99,25 @@ class ExchangeLoop:
         self.config = config
         self.nlp = EpsilonNLP(problem, config)
 
-    def solve(self, h0: object, minimise: Objective, budget: float = math.inf) -> Solution:
+    def solve(
+        self,
+        h0: object,
+        minimise: Objective,
+        budget: float = math.inf,
+        evaluation: Evaluation | None = None,
+    ) -> Solution:
         """Minimise ``"time"`` (S1) or ``"jerk"`` (S2) from ``h0``, the other objective at most
-        ``budget`` (``inf``: no bound), with the exact limits enforced by the exchange loop."""
+        ``budget`` (``inf``: no bound), with the exact limits enforced by the exchange loop.
+        ``evaluation``: the exact evaluation of ``h0`` where the caller has it (with obstacles,
+        a certificate saved)."""
         if minimise not in ("time", "jerk"):
             raise InvalidInput(f"minimise must be 'time' or 'jerk', got {minimise!r}")
         problem = self.problem
         start = self.member(h0)
         if problem.collision is not None:
-            return self._solve_in_region(start, minimise, budget)
+            if evaluation is None:
+                evaluation = problem.evaluate(start[None])
+            return self._solve_in_region(start, evaluation, minimise, budget)
         status, iterations = "", 0
         candidate = start
         for round_ in range(1, self.config.max_rounds + 1):
@@ -148,14 +158,16 @@ class ExchangeLoop:
             f"(cv = {found.violation[0]:.3g})",
         )
 
-    def _solve_in_region(self, start: np.ndarray, minimise: Objective, budget: float) -> Solution:
-        """:meth:`solve` with obstacles: each step within a trust region around the last
-        accepted iterate, accepted only if its exact check finds it better (module docstring).
-        Returns the last accepted iterate."""
+    def _solve_in_region(
+        self, start: np.ndarray, evaluation: Evaluation, minimise: Objective, budget: float
+    ) -> Solution:
+        """:meth:`solve` with obstacles, from ``start`` and its exact ``evaluation``: each step
+        within a trust region around the last accepted iterate, accepted only if its exact check
+        finds it better (module docstring). Returns the last accepted iterate."""
         problem = self.problem
         assert problem.collision is not None  # only called with obstacles
         target = problem.margin + _CLEARANCE_BACKOFF * problem.collision.resolution
-        current, best = start, problem.evaluate(start[None])
+        current, best = start, evaluation
         built, limits, distances = self._working_sets(current, target, None)
         radius, hold, status, iterations = _TRUST_START, 1.0, "", 0
         for round_ in range(1, self.config.max_rounds + 1):
@@ -172,7 +184,7 @@ class ExchangeLoop:
             sol = solver(x0=current, lbx=low, ubx=high, lbg=lbg, ubg=ubg)
             stats = solver.stats()
             status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
-            solved = bool(stats["success"]) or status == "Solved_To_Acceptable_Level"
+            solved = bool(stats["success"]) or status in ("Solved_To_Acceptable_Level", SQP_STALLED)
             raw = np.asarray(sol["x"], dtype=float).ravel()
             if not np.all(np.isfinite(raw)):
                 message = f"Ipopt returned no usable point ({status}) in round {round_}"

@@ -6,7 +6,8 @@ derivatives. The distances are either linearised in the configurations at the ro
 (value and coal's exact gradient there: :attr:`DistanceSet.gradient`) or come from coal at
 every Ipopt iterate through :class:`hybridplan.collision.gradients.DistanceCallback` with their
 own exact Jacobian. A round with linearised distances is solved on a graph built once for its
-working sets' sizes, the sets as its parameters; any other round builds its own NLP. The
+working sets' sizes, the sets as its parameters, by CasADi's SQP (:func:`_sqp_options`); any
+other round builds its own NLP for Ipopt. The
 exchange loop (:mod:`.exchange`) chooses the working sets and decides with the exact check.
 """
 
@@ -216,7 +217,43 @@ class EpsilonNLP:
         if graph is None:
             graph = self._graphs[(k_lim, k_dist)] = _LinearisedGraph(self, k_lim, k_dist)
         p, lbg, ubg = graph.parameters(limits, distances, minimise, budget)
-        return RoundSolver(graph.solver, None, p), lbg, ubg
+        return RoundSolver(graph.solver, None, p, graph), lbg, ubg
+
+
+def _sqp_options(config: RefineConfig) -> dict:
+    """CasADi's SQP for the linearised rounds: a damped BFGS Hessian and DAQP's dense
+    active-set QPs (feasible to ``config.tolerance``), which suit their size (5-12 intervals,
+    20-80 rows) better than an interior point method. Replayed on the 414 linearised rounds of
+    scene (c)'s ``refine="all"`` (seed 0): 6.7 ms a round against Ipopt's 24.8 ms, 2,321
+    iterations against 4,046, the objective below Ipopt's in every round (by 5e-11 relative, the
+    median) with the rows held to 2e-11. qpOASES was as fast but prints its licence on every
+    solver it builds, and ended two rounds 1 % above Ipopt."""
+    return {
+        "qpsol": "daqp",
+        "qpsol_options": {"daqp": {"primal_tol": config.tolerance}, "error_on_fail": False},
+        "hessian_approximation": "limited-memory",
+        "tol_pr": config.tolerance,
+        "tol_du": config.tolerance,
+        "max_iter": min(config.max_iterations, _SQP_MAX_ITERATIONS),
+        # Its line search may try a point where a limit row's Newton step divides by a bend
+        # gone to zero; it steps back from the NaN on its own (and a failed solve goes to
+        # Ipopt, RoundSolver), so CasADi need not print a warning for each.
+        "show_eval_warnings": False,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+        "print_time": False,
+        "error_on_fail": False,
+    }
+
+
+# How the SQP ends when its step has shrunk to rounding size at the point it returns (it cannot
+# get closer): taken as solved, like Ipopt's "acceptable" level; the exact check decides.
+SQP_STALLED = "Search_Direction_Becomes_Too_Small"
+# The SQP's iterations per round. Its solved rounds took at most 40 on scenes (b) and (c)
+# (99 % at most 15); three of scene (b)'s rounds (3,300 rows, the points of many refused steps)
+# ran to 300 without converging, 8.5 s, and a round the SQP does not solve goes to Ipopt.
+_SQP_MAX_ITERATIONS = 50
 
 
 # (6, 6): p! / (p - t)! at row p, column t (0 where t > p).
@@ -287,11 +324,20 @@ class _LinearisedGraph:
         g = ca.vertcat(limit_rows, budget_row, distance_rows)
         p = ca.vertcat(*[ca.vec(P[name]) for name in self.names])
         problem = {"x": nlp._h, "p": p, "f": objective, "g": g}
-        self.solver = ca.nlpsol("refine_linearised", "ipopt", problem, nlp._options())
+        self.solver = ca.nlpsol("refine_linearised", "sqpmethod", problem, _sqp_options(nlp.config))
+        self._problem, self._ipopt_options = problem, nlp._options()
+        self._ipopt: ca.Function | None = None
         # The objective and the constraints of the intervals and the parameters.
         self.function = ca.Function("round", [nlp._h, p], [objective, g])
         self.mid_band, self.half_band = nlp._mid, nlp.problem.band_scale
         self.rows = nlp.rows
+
+    @property
+    def ipopt(self) -> ca.Function:
+        """Ipopt on the same NLP, built when first asked for (:class:`RoundSolver`)."""
+        if self._ipopt is None:
+            self._ipopt = ca.nlpsol("refine_fallback", "ipopt", self._problem, self._ipopt_options)
+        return self._ipopt
 
     def parameters(
         self, limits: LimitSet, distances: DistanceSet, minimise: Objective, budget: float
@@ -338,29 +384,52 @@ class _LinearisedGraph:
         lbg = np.concatenate(
             [np.full(k, -1.0 + _BACKOFF), -free_lim, [-np.inf], distances.bound, -free_dist]
         )
+        # The SQP ends on its active rows (within its tolerance, either side), and a budget
+        # overshot with an interval at its lower bound cannot be scaled away
+        # (ExchangeLoop._within_budget): the budget row sits _BACKOFF inside, like the limits.
+        inner = budget * (1.0 - _BACKOFF)
         ubg = np.concatenate(
-            [np.full(k, 1.0 - _BACKOFF), free_lim, [budget], np.full(n, np.inf), free_dist]
+            [np.full(k, 1.0 - _BACKOFF), free_lim, [inner], np.full(n, np.inf), free_dist]
         )
         return p, lbg, ubg
 
 
 class RoundSolver:
-    """An ``nlpsol`` together with the Python callback it calls and its parameters."""
+    """An ``nlpsol`` together with the Python callback it calls and its parameters.
+
+    A linearised round (``graph`` given) is solved by the graph's SQP, and again by Ipopt from
+    the same start where the SQP ends neither solved nor stalled at rounding size (out of
+    iterations, or its QPs' sensitivities not regular): on scene (b), seed 0,
+    ``refine="all"``, 5 of 792 rounds."""
 
     def __init__(
         self,
         solver: ca.Function,
         callback: DistanceCallback | None,
         parameters: np.ndarray | None = None,
+        graph: _LinearisedGraph | None = None,
     ) -> None:
         self.solver = solver
         self.callback = callback
         self.parameters = parameters
+        self.graph = graph
+        self._last = solver
 
     def __call__(self, **kwargs: np.ndarray | float) -> dict:
         if self.parameters is not None:
             kwargs["p"] = self.parameters
-        return self.solver(**kwargs)
+        self._last = self.solver
+        out = self.solver(**kwargs)
+        stats = self.solver.stats()
+        if (
+            self.graph is not None
+            and not stats["success"]
+            and stats["return_status"] != SQP_STALLED
+        ):
+            self._last = self.graph.ipopt
+            out = self._last(**kwargs)
+        return out
 
     def stats(self) -> dict:
-        return self.solver.stats()
+        """The statistics of the solver whose point the last call returned."""
+        return self._last.stats()

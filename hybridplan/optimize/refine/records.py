@@ -72,7 +72,8 @@ class RefineReason(enum.Enum):
 @dataclass(frozen=True)
 class Solution:
     """One exchange-loop solve: the candidate ``intervals``, its exact ``evaluation`` (one row)
-    and how it went (``outcome``; ``status`` is Ipopt's return status of the last round)."""
+    and how it went (``outcome``; ``status`` is the return status of the last round's solver:
+    Ipopt's, or the SQP's on a linearised round)."""
 
     intervals: np.ndarray
     evaluation: Evaluation
@@ -99,8 +100,9 @@ class Refinement:
     ``violation_before``/``violation_after`` their exact constraint violations (equal when the
     result was not accepted; ``reason`` says why not). Ipopt minimised ``minimised`` with
     the other objective at most ``bound`` (``inf``: unbounded). ``reason`` says why the result
-    was kept or not, ``outcome`` how the exchange loop ended, ``status`` is Ipopt's return
-    status of the last round, ``iterations`` the Ipopt iterations over all ``rounds``,
+    was kept or not, ``outcome`` how the exchange loop ended, ``status`` is the return
+    status of the last round's solver (Ipopt or, on a linearised round, the SQP),
+    ``iterations`` the solver iterations over all ``rounds``,
     ``message`` what happened in words, ``seconds`` the wall time.
     """
 

@@ -63,7 +63,7 @@ class Refiner:
             # An infeasible member is dominated by any feasible result (Definition 2); the
             # nearest repair keeps its spirit: the budgeted objective is minimised instead.
             minimise, limit = ("time" if budget == "time" else "jerk"), math.inf
-        sol = self.solve(h0, minimise, limit)
+        sol = self.exchange.solve(h0, minimise, limit, first)
         F1, cv1 = sol.evaluation.objectives[0], float(sol.evaluation.violation[0])
         if cv0 == 0 and np.array_equal(sol.intervals, h0):
             # With obstacles, no step was accepted: stationary for the round's working sets if
