@@ -11,8 +11,8 @@ One definition of that construction, :func:`build`, is written against a tiny ar
 same code yields the CasADi expressions of ``h`` used by the refinement
 (:mod:`hybridplan.trajectory.symbolic`) and a numpy evaluation of a whole batch
 (:class:`NumpyBatch`). The swarm's batches go through :func:`build_batch`, one compiled loop that
-takes the same steps candidate by candidate (3.5 times faster on the paper benchmark's batches of
-100) and is tested against the numpy evaluation of the definition. Its output
+takes the same steps candidate by candidate (3.5-4 times faster on the paper benchmark's batches
+of 100) and is tested against the numpy evaluation of the definition. Its output
 is the local Taylor form of every knot span: on span ``s`` of length ``h_s`` and local coordinate
 ``x = (t - t_s) / h_s`` in ``[0, 1]``, ``q(t) = sum_r b[s, r] x**r``; the ``r``-th time
 derivative is ``h_s**-r`` times the ``r``-th ``x`` derivative. Time is normalised by the duration
@@ -396,37 +396,45 @@ def _basis_derivatives_at(
 
 
 # The boundary system's band: a row's six entries start at most 5 columns left of its diagonal
-# (the end jerk row) and end at most 5 right of it (the first via-point's row).
+# (the end jerk row) and end at most 5 right of it (the first via-point's row). Stored by
+# diagonals: entry (i, c) at [i, c - i + _BAND], room for the 2 * _BAND diagonals above the main
+# one that row exchanges can fill.
 _BAND = DEGREE
+_BAND_WIDTH = 3 * _BAND + 1
 
 
 @njit(cache=True)
 def _solve_banded(a: np.ndarray, b: np.ndarray) -> None:
-    """Solve ``a x = b`` in place (``x`` into ``b``; ``a`` overwritten) for the boundary system,
-    whose nonzeros lie within ``_BAND`` diagonals of the main one: Gaussian elimination with
-    partial pivoting restricted to the band (row exchanges widen it to ``2 * _BAND`` above).
+    """Solve ``A x = b`` in place (``x`` into ``b``; ``a`` overwritten) for the boundary system
+    ``A``, stored by diagonals in ``a`` ``(N, _BAND_WIDTH)``: Gaussian elimination with partial
+    pivoting restricted to the band.
 
     Written by hand because a numba loop cannot call LAPACK's banded solver (``dgbsv``) and
-    still be cached, and the dense LU costs ``O(N**3)`` where the band needs ``O(N)``.
+    still be cached, and the dense LU costs ``O(N**3)`` time and ``O(N**2)`` memory where the
+    band needs ``O(N)``.
     """
     n = a.shape[0]
     for k in range(n):
         last = min(k + _BAND, n - 1)
         pivot = k
         for i in range(k + 1, last + 1):
-            if abs(a[i, k]) > abs(a[pivot, k]):
+            if abs(a[i, k - i + _BAND]) > abs(a[pivot, k - pivot + _BAND]):
                 pivot = i
         right = min(k + 2 * _BAND, n - 1)
         if pivot != k:
             for c in range(k, right + 1):
-                a[k, c], a[pivot, c] = a[pivot, c], a[k, c]
+                a[k, c - k + _BAND], a[pivot, c - pivot + _BAND] = (
+                    a[pivot, c - pivot + _BAND],
+                    a[k, c - k + _BAND],
+                )
             for c in range(b.shape[1]):
                 b[k, c], b[pivot, c] = b[pivot, c], b[k, c]
+        diagonal = a[k, _BAND]
         for i in range(k + 1, last + 1):
-            f = a[i, k] / a[k, k]
+            f = a[i, k - i + _BAND] / diagonal
             if f != 0.0:
                 for c in range(k + 1, right + 1):
-                    a[i, c] -= f * a[k, c]
+                    a[i, c - i + _BAND] -= f * a[k, c - k + _BAND]
                 for c in range(b.shape[1]):
                     b[i, c] -= f * b[k, c]
     for k in range(n - 1, -1, -1):
@@ -434,8 +442,8 @@ def _solve_banded(a: np.ndarray, b: np.ndarray) -> None:
         for c in range(b.shape[1]):
             acc = b[k, c]
             for j in range(k + 1, right + 1):
-                acc -= a[k, j] * b[j, c]
-            b[k, c] = acc / a[k, k]
+                acc -= a[k, j - k + _BAND] * b[j, c]
+            b[k, c] = acc / a[k, _BAND]
 
 
 @njit(cache=True)
@@ -469,7 +477,7 @@ def _construct(
     ders = np.empty((n_spans + 1, N_COEFFS, N_COEFFS))  # per point: order x basis function
     ndu = np.empty((N_COEFFS, N_COEFFS))
     work = np.empty((4, N_COEFFS))
-    system = np.zeros((n_ctrl, n_ctrl))
+    system = np.empty((n_ctrl, _BAND_WIDTH))  # by diagonals (_solve_banded)
     rhs = np.empty((n_ctrl, dof))
     for c in range(m):
         full = intervals[c]
@@ -512,18 +520,18 @@ def _construct(
         r = 0
         for order in range(4):
             for j in range(N_COEFFS):
-                system[r, j] = ders[0, order, j]
+                system[r, j - r + _BAND] = ders[0, order, j]
             for d in range(dof):
                 rhs[r, d] = via[0, d] if order == 0 else _end_value(boundary[0], order, full[0], d)
             r += 1
         for k in range(1, n - 1):
             for j in range(N_COEFFS):
-                system[r, k + 1 + j] = ders[k + 1, 0, j]
+                system[r, k + 1 + j - r + _BAND] = ders[k + 1, 0, j]
             rhs[r] = via[k]
             r += 1
         for order in range(4):
             for j in range(N_COEFFS):
-                system[r, n + j] = ders[n_spans, order, j]
+                system[r, n + j - r + _BAND] = ders[n_spans, order, j]
             for d in range(dof):
                 rhs[r, d] = (
                     via[n - 1, d] if order == 0 else _end_value(boundary[1], order, full[-1], d)
