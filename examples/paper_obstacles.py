@@ -108,8 +108,8 @@ def _parser() -> argparse.ArgumentParser:
     add_run_options(
         p,
         refine_default="selected",
-        refine_note="; with obstacles 'all' takes about a second per member, some 2 minutes "
-        "per scene at the paper's settings",
+        refine_note="; with obstacles 'all' takes 5-20 s per scene at the paper's settings "
+        "(about 0.1 s per member)",
     )
     p.add_argument(
         "--scenes",

@@ -197,7 +197,7 @@ def test_refinement_summary_counts_solves_and_reasons(refined):
     assert line.startswith(f"accepted {accepted} of {n} solves ({members + len(kept)} members")
     assert "1.500 s" in line
     iterations = np.median([r.iterations for r in [*records, *kept]])
-    assert f"median per solve {iterations:g} Ipopt iterations" in line
+    assert f"median per solve {iterations:g} solver iterations" in line
     assert "2 x 'infeasible result (rounds exhausted: Solve_Succeeded)'" in line
     assert "1 x 'infeasible result (solver failed: Restoration_Failed)'" in line
     assert "1 x 'not dominating'" in line

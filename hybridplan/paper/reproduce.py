@@ -180,7 +180,7 @@ def _count(n: int, noun: str) -> str:
 
 
 def refinement_summary(records: Sequence[Refinement], seconds: float) -> str:
-    """One line on ``PlanResult.refinements``: the solves accepted, the median Ipopt iterations
+    """One line on ``PlanResult.refinements``: the solves accepted, the median solver iterations
     and exchange rounds, the refinement's wall time ``seconds`` and the distinct reasons of the
     solves not accepted, counted."""
     records = tuple(records)
@@ -194,7 +194,7 @@ def refinement_summary(records: Sequence[Refinement], seconds: float) -> str:
     rounds = float(np.median([r.rounds for r in records]))
     line = (
         f"accepted {accepted} of {_count(len(records), 'solve')} ({', '.join(parts)}); "
-        f"median per solve {iterations:g} Ipopt iterations in {rounds:g} exchange "
+        f"median per solve {iterations:g} solver iterations in {rounds:g} exchange "
         f"round{'' if rounds == 1 else 's'}; {seconds:.3f} s"
     )
     reasons = Counter(rejection_reason(r) for r in records if not r.accepted)
