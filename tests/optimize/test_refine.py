@@ -537,6 +537,21 @@ def test_a_rounds_linearised_distances_match_coal_in_value_and_slope_at_its_iter
     assert 3.5 < np.median(ratio) < 4.5, ratio
 
 
+def _linearised_round(loop, h, minimise):
+    """The first linearised round from the feasible member ``h`` (distance target 2 mm above
+    the margin, the other objective bounded at the member's own): its working sets, its solver
+    and bounds, the shared graph it runs on and the budget."""
+    problem = loop.problem
+    target = problem.margin + 0.002
+    built, limits, distances = loop._working_sets(h, target, None)
+    held = loop._held(distances, built, target, True, 1.0)
+    assert held is not None and held.gradient is not None
+    budget = float(built.duration[0]) if minimise == "jerk" else float(built.jerk_objective[0])
+    solver, lbg, ubg = loop.nlp.build(limits, held, minimise, budget)
+    assert solver.graph is not None and solver.graph.solver is solver.solver
+    return limits, held, solver, lbg, ubg, solver.graph, budget
+
+
 @pytest.mark.parametrize("minimise", ["jerk", "time"])
 def test_a_linearised_rounds_shared_graph_is_the_rounds_own_nlp(scene_c_members, minimise):
     """A round with linearised distances is solved on a graph shared by every round of its
@@ -547,13 +562,7 @@ def test_a_linearised_rounds_shared_graph_is_the_rounds_own_nlp(scene_c_members,
     loop = ExchangeLoop(problem, RefineConfig())
     nlp = loop.nlp
     for h in members:
-        target = problem.margin + 0.002
-        built, limits, distances = loop._working_sets(h, target, None)
-        held = loop._held(distances, built, target, True, 1.0)
-        assert held is not None and held.gradient is not None
-        budget = float(built.duration[0]) if minimise == "jerk" else float(built.jerk_objective[0])
-        solver, lbg, ubg = nlp.build(limits, held, minimise, budget)
-        (graph,) = [g for g in nlp._graphs.values() if g.solver is solver.solver]
+        limits, held, solver, lbg, ubg, graph, budget = _linearised_round(loop, h, minimise)
         f, g = (np.asarray(v).ravel() for v in graph.function(h, solver.parameters))
         own_objective = nlp._jerk if minimise == "jerk" else nlp._duration
         other = nlp._duration if minimise == "jerk" else nlp._jerk
@@ -586,12 +595,7 @@ def test_a_linearised_round_solved_by_the_sqp_is_as_good_as_ipopt(scene_c_member
     loop = ExchangeLoop(problem, RefineConfig())
     nlp = loop.nlp
     for h in members:
-        target = problem.margin + 0.002
-        built, limits, distances = loop._working_sets(h, target, None)
-        held = loop._held(distances, built, target, True, 1.0)
-        budget = float(built.duration[0]) if minimise == "jerk" else float(built.jerk_objective[0])
-        solver, lbg, ubg = nlp.build(limits, held, minimise, budget)
-        (graph,) = [g for g in nlp._graphs.values() if g.solver is solver.solver]
+        _, _, solver, lbg, ubg, graph, _ = _linearised_round(loop, h, minimise)
         x, p = ca.MX.sym("x", problem.n_var), ca.MX.sym("p", solver.parameters.size)
         f, g = graph.function(x, p)
         # Ipopt as the refinement sets it up, with no relaxation of the bounds.
@@ -619,12 +623,7 @@ def test_a_round_the_sqp_does_not_solve_goes_to_ipopt(scene_c_members):
     problem, members = scene_c_members
     loop = ExchangeLoop(problem, RefineConfig())
     h = members[1]
-    target = problem.margin + 0.002
-    built, limits, distances = loop._working_sets(h, target, None)
-    held = loop._held(distances, built, target, True, 1.0)
-    budget = float(built.duration[0])
-    solver, lbg, ubg = loop.nlp.build(limits, held, "jerk", budget)
-    graph = solver.graph
+    _, _, solver, lbg, ubg, graph, _ = _linearised_round(loop, h, "jerk")
     options = {**_sqp_options(RefineConfig()), "max_iter": 1}
     one_step = ca.nlpsol("one_step", "sqpmethod", graph._problem, options)
     bounds = {"x0": h, "lbx": 0.8 * h, "ubx": 1.2 * h, "lbg": lbg, "ubg": ubg}
