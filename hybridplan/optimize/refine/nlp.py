@@ -400,7 +400,7 @@ class RoundSolver:
     A linearised round (``graph`` given) is solved by the graph's SQP, and again by Ipopt from
     the same start where the SQP ends neither solved nor stalled at rounding size (out of
     iterations, or its QPs' sensitivities not regular): on scene (b), seed 0,
-    ``refine="all"``, 5 of 792 rounds."""
+    ``refine="all"``, 3 of 792 rounds (one and two)."""
 
     def __init__(
         self,
