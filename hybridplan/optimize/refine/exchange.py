@@ -49,7 +49,7 @@ from ...trajectory.limits import critical_points
 from ...trajectory.polynomial import derivative_coeffs, horner
 from ...trajectory.spline import Construction
 from ..problem import Evaluation, TrajectoryProblem
-from .nlp import SQP_STALLED, DistanceSet, EpsilonNLP, LimitSet
+from .nlp import DistanceSet, EpsilonNLP, LimitSet, solved
 from .records import Objective, Solution, SolveOutcome
 
 # A critical point joins the working set when its value reaches this fraction of its band.
@@ -137,7 +137,7 @@ class ExchangeLoop:
                 message = f"Ipopt: {status}"
                 outcome = SolveOutcome.CONVERGED
                 return Solution(candidate, found, outcome, status, iterations, round_, message)
-            if not stats["success"] and status != "Solved_To_Acceptable_Level":
+            if not solved(stats):
                 return Solution(
                     candidate,
                     found,
@@ -184,7 +184,7 @@ class ExchangeLoop:
             sol = solver(x0=current, lbx=low, ubx=high, lbg=lbg, ubg=ubg)
             stats = solver.stats()
             status, iterations = str(stats["return_status"]), iterations + stats["iter_count"]
-            solved = bool(stats["success"]) or status in ("Solved_To_Acceptable_Level", SQP_STALLED)
+            done = solved(stats)
             raw = np.asarray(sol["x"], dtype=float).ravel()
             if not np.all(np.isfinite(raw)):
                 message = f"Ipopt returned no usable point ({status}) in round {round_}"
@@ -197,7 +197,7 @@ class ExchangeLoop:
             inside &= bool(np.all((raw < high - 1e-9 * current) | (high == problem.upper)))
             if not feasible:
                 current, best = candidate, found
-                if found.violation[0] > 0 and not solved:
+                if found.violation[0] > 0 and not done:
                     message = f"Ipopt failed ({status}) in round {round_}"
                     outcome = SolveOutcome.SOLVER_FAILED
                     return Solution(current, best, outcome, status, iterations, round_, message)
@@ -208,12 +208,12 @@ class ExchangeLoop:
                 current, best, hold = candidate, found, 1.0
                 radius = min(_TRUST_MAX, radius * _GROW)
                 built, limits, distances = self._working_sets(current, target, distances)
-                if inside and solved and self._model_error(held, built) <= _MODEL_TOL:
+                if inside and done and self._model_error(held, built) <= _MODEL_TOL:
                     message = f"Ipopt: {status}; {round_} rounds"
                     outcome = SolveOutcome.CONVERGED
                     return Solution(current, best, outcome, status, iterations, round_, message)
                 continue
-            if found.violation[0] == 0 and inside and solved:
+            if found.violation[0] == 0 and inside and done:
                 # Feasible but no better, from a step the region did not hold back: the
                 # round's NLP has no descent direction at the current iterate, unless the
                 # points held at their own distance are what stops it.

@@ -250,6 +250,17 @@ def _sqp_options(config: RefineConfig) -> dict:
 # How the SQP ends when its step has shrunk to rounding size at the point it returns (it cannot
 # get closer): taken as solved, like Ipopt's "acceptable" level; the exact check decides.
 SQP_STALLED = "Search_Direction_Becomes_Too_Small"
+
+
+def solved(stats: dict) -> bool:
+    """Whether a round's solver (Ipopt or the SQP; its ``stats()``) counts as having solved
+    the round: success, Ipopt's acceptable level, or the SQP stalled at rounding size."""
+    return bool(stats["success"]) or stats["return_status"] in (
+        "Solved_To_Acceptable_Level",
+        SQP_STALLED,
+    )
+
+
 # The SQP's iterations per round. Its solved rounds took at most 40 on scenes (b) and (c)
 # (99 % at most 15); three of scene (b)'s rounds (3,300 rows, the points of many refused steps)
 # ran to 300 without converging, 8.5 s, and a round the SQP does not solve goes to Ipopt.
@@ -420,12 +431,7 @@ class RoundSolver:
             kwargs["p"] = self.parameters
         self._last = self.solver
         out = self.solver(**kwargs)
-        stats = self.solver.stats()
-        if (
-            self.graph is not None
-            and not stats["success"]
-            and stats["return_status"] != SQP_STALLED
-        ):
+        if self.graph is not None and not solved(self.solver.stats()):
             self._last = self.graph.ipopt
             out = self._last(**kwargs)
         return out
